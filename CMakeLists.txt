@@ -1,0 +1,116 @@
+cmake_minimum_required(VERSION 3.18...3.31)
+project(quadrobust VERSION 0.1.0 LANGUAGES CXX)
+
+# Development builds (plain `cmake`) build the GoogleTest suite; `pip install .`
+# (scikit-build-core defines SKBUILD) builds only the Python extension.
+if(DEFINED SKBUILD)
+  set(_qr_dev_default OFF)
+else()
+  set(_qr_dev_default ON)
+endif()
+option(QUADROBUST_BUILD_TESTS "Build the GoogleTest suite and register it with CTest" ${_qr_dev_default})
+option(QUADROBUST_BUILD_PYTHON "Build the pybind11 extension quadrobust._core" ON)
+option(QUADROBUST_BUILD_BENCHMARKS "Build the benchmark programs" ${_qr_dev_default})
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# ---- system dependencies (Debian packages named in every failure message) ----
+find_package(Eigen3 3.4 CONFIG QUIET)
+if(NOT TARGET Eigen3::Eigen)
+  message(FATAL_ERROR "quadrobust needs Eigen >= 3.4. On Debian/Ubuntu: sudo apt-get install libeigen3-dev")
+endif()
+
+# Debian ships the C API (NLopt::nlopt, package libnlopt-dev) and the C++ API
+# (NLopt::nlopt_cxx, package libnlopt-cxx-dev) as separate CMake packages; other
+# distributions export a single NLopt::nlopt that contains both. Take whichever exists.
+find_package(NLopt CONFIG QUIET NAMES nlopt_cxx NLopt nlopt)
+if(TARGET NLopt::nlopt_cxx)
+  set(QUADROBUST_NLOPT_TARGET NLopt::nlopt_cxx)
+elseif(TARGET NLopt::nlopt)
+  set(QUADROBUST_NLOPT_TARGET NLopt::nlopt)
+else()
+  message(FATAL_ERROR "quadrobust needs NLopt with its C++ API. On Debian/Ubuntu: sudo apt-get install libnlopt-cxx-dev")
+endif()
+
+# ---- the C++ core: a static, position-independent library ----
+file(GLOB_RECURSE QUADROBUST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cpp/src/*.cpp)
+add_library(quadrobust_core STATIC ${QUADROBUST_SOURCES})
+add_library(quadrobust::core ALIAS quadrobust_core)
+target_include_directories(quadrobust_core PUBLIC ${PROJECT_SOURCE_DIR}/cpp/include)
+target_link_libraries(quadrobust_core PUBLIC Eigen3::Eigen ${QUADROBUST_NLOPT_TARGET})
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(quadrobust_core PRIVATE -Wall -Wextra -Wpedantic)
+  set(QUADROBUST_WARNINGS -Wall -Wextra)
+endif()
+# -O3 in Release (CMake's default Release flags are -O3 -DNDEBUG for GCC/Clang).
+
+# ---- Python extension ----
+if(QUADROBUST_BUILD_PYTHON)
+  find_package(Python 3.10 COMPONENTS Interpreter Development.Module REQUIRED)
+  find_package(pybind11 CONFIG QUIET)
+  if(NOT pybind11_FOUND)
+    execute_process(COMMAND ${Python_EXECUTABLE} -m pybind11 --cmakedir
+                    OUTPUT_VARIABLE _pybind11_dir OUTPUT_STRIP_TRAILING_WHITESPACE
+                    RESULT_VARIABLE _pybind11_rc ERROR_QUIET)
+    if(_pybind11_rc EQUAL 0)
+      find_package(pybind11 CONFIG QUIET PATHS ${_pybind11_dir} NO_DEFAULT_PATH)
+    endif()
+  endif()
+  if(NOT pybind11_FOUND)
+    message(FATAL_ERROR "quadrobust needs pybind11 >= 2.12: pip install pybind11 (pip install . brings it)")
+  endif()
+  file(GLOB QUADROBUST_BINDING_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bindings/*.cpp)
+  pybind11_add_module(_core ${QUADROBUST_BINDING_SOURCES})
+  target_include_directories(_core PRIVATE ${PROJECT_SOURCE_DIR}/bindings)
+  target_link_libraries(_core PRIVATE quadrobust::core)
+  target_compile_options(_core PRIVATE ${QUADROBUST_WARNINGS})
+  if(DEFINED SKBUILD)
+    install(TARGETS _core LIBRARY DESTINATION quadrobust)
+  else()
+    # Development layout: build/<dir>/python/quadrobust holds _core next to links to
+    # the pure-Python sources, so `PYTHONPATH=build/<dir>/python` imports the package.
+    set(_dev_pkg ${CMAKE_BINARY_DIR}/python/quadrobust)
+    file(MAKE_DIRECTORY ${_dev_pkg})
+    set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${_dev_pkg})
+    file(GLOB _py_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/python/quadrobust/*.py)
+    foreach(_py ${_py_sources})
+      get_filename_component(_name ${_py} NAME)
+      file(CREATE_LINK ${_py} ${_dev_pkg}/${_name} SYMBOLIC)
+    endforeach()
+  endif()
+endif()
+
+# ---- C++ tests ----
+if(QUADROBUST_BUILD_TESTS)
+  find_package(GTest CONFIG QUIET)
+  if(NOT TARGET GTest::gtest_main)
+    find_package(GTest QUIET)
+  endif()
+  if(NOT TARGET GTest::gtest_main)
+    message(FATAL_ERROR "QUADROBUST_BUILD_TESTS needs GoogleTest. On Debian/Ubuntu: sudo apt-get install libgtest-dev")
+  endif()
+  enable_testing()
+  include(GoogleTest)
+  file(GLOB_RECURSE QUADROBUST_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/cpp/*_test.cpp)
+  add_executable(quadrobust_tests ${QUADROBUST_TEST_SOURCES})
+  target_link_libraries(quadrobust_tests PRIVATE quadrobust::core GTest::gtest_main)
+  target_compile_options(quadrobust_tests PRIVATE ${QUADROBUST_WARNINGS})
+  gtest_discover_tests(quadrobust_tests DISCOVERY_TIMEOUT 60)
+endif()
+
+# ---- benchmarks (programs that print figures, not timed tests) ----
+if(QUADROBUST_BUILD_BENCHMARKS)
+  file(GLOB QUADROBUST_BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cpp/bench/*.cpp)
+  foreach(_bench ${QUADROBUST_BENCH_SOURCES})
+    get_filename_component(_name ${_bench} NAME_WE)
+    add_executable(${_name} ${_bench})
+    target_link_libraries(${_name} PRIVATE quadrobust::core)
+    target_compile_options(${_name} PRIVATE ${QUADROBUST_WARNINGS})
+  endforeach()
+endif()

@@ -1,0 +1,22 @@
+// quadrobust._core: the C++ core seen from Python. One define_<area>() per
+// C++ area (cpp/include/quadrobust/<area>), each in bindings/<area>.cpp.
+
+#include <pybind11/pybind11.h>
+
+namespace py = pybind11;
+
+namespace quadrobust::bindings {
+void define_common(py::module_& m);
+void define_model(py::module_& m);
+void define_environment(py::module_& m);
+void define_sensors(py::module_& m);
+}  // namespace quadrobust::bindings
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "quadrobust C++ core: quadrotor plant, disturbances and sensors (SI units, Z up).";
+  using namespace quadrobust::bindings;
+  define_common(m);
+  define_model(m);
+  define_environment(m);
+  define_sensors(m);
+}

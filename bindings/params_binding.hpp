@@ -1,0 +1,130 @@
+#pragma once
+// One way to expose every plain Params/value struct to Python:
+//   - keyword construction:  QuadrotorParams(mass=1.3, arm_length=0.2)
+//     (unknown keywords raise TypeError listing the valid ones; the result is
+//     validated, so a bad value raises ValueError naming the field)
+//   - attribute access per field with its docstring
+//   - readable, eval-able __repr__, __eq__, copy, pickling, to_dict()
+// Field names and docstrings are declared once with .field(...).
+
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+namespace quadrobust::bindings {
+
+namespace py = pybind11;
+
+template <typename T, typename = void>
+struct has_validate : std::false_type {};
+template <typename T>
+struct has_validate<T, std::void_t<decltype(std::declval<const T&>().validate())>>
+    : std::true_type {};
+
+template <typename T>
+class ParamsClass {
+ public:
+  ParamsClass(py::module_& m, const char* name, const char* doc)
+      : cls_(m, name, doc), name_(name), fields_(std::make_shared<std::vector<std::string>>()) {}
+
+  template <typename Member>
+  ParamsClass& field(const char* name, Member T::*member, const char* doc) {
+    cls_.def_readwrite(name, member, doc);
+    fields_->emplace_back(name);
+    return *this;
+  }
+
+  /// Adds __init__(**kwargs), __repr__, __eq__, pickling and helpers; returns the class
+  /// so callers can add methods.
+  py::class_<T>& finish() {
+    auto fields = fields_;
+    const std::string name = name_;
+    cls_.def(py::init([fields, name](const py::kwargs& kwargs) {
+               T value{};
+               assign(value, kwargs, *fields, name);
+               if constexpr (has_validate<T>::value) value.validate();
+               return value;
+             }),
+             ("Keyword construction; omitted fields keep their defaults. Valid keywords: " +
+              join(*fields) + ".")
+                 .c_str());
+    cls_.def("__repr__", [fields, name](const T& self) {
+      py::object obj = py::cast(self);
+      std::string out = name + "(";
+      for (std::size_t i = 0; i < fields->size(); ++i) {
+        if (i) out += ", ";
+        out += (*fields)[i] + "=" + py::repr(plain(obj.attr((*fields)[i].c_str()))).cast<std::string>();
+      }
+      return out + ")";
+    });
+    cls_.def("to_dict", [fields](const T& self) { return to_dict(self, *fields); },
+             "The fields as a dict of plain Python values (lists for vectors).");
+    cls_.def_property_readonly_static(
+        "field_names", [fields](const py::object&) { return *fields; },
+        "Names of the fields, in declaration order.");
+    cls_.def(
+        "__eq__",
+        [fields](const T& a, const py::object& other) {
+          if (!py::isinstance<T>(other)) return false;
+          return to_dict(a, *fields).equal(to_dict(other.cast<const T&>(), *fields));
+        },
+        py::is_operator());
+    cls_.attr("__hash__") = py::none();
+    cls_.def("__copy__", [](const T& self) { return T(self); });
+    cls_.def("__deepcopy__", [](const T& self, const py::dict&) { return T(self); }, py::arg("memo"));
+    cls_.def(py::pickle([fields](const T& self) { return to_dict(self, *fields); },
+                        [fields, name](const py::dict& state) {
+                          T value{};
+                          assign(value, state, *fields, name);
+                          return value;
+                        }));
+    if constexpr (has_validate<T>::value) {
+      cls_.def("validate", &T::validate,
+               "Raise ValueError naming the first field that is non-finite or out of range.");
+    }
+    return cls_;
+  }
+
+  py::class_<T>& cls() { return cls_; }
+
+ private:
+  static std::string join(const std::vector<std::string>& names) {
+    std::string out;
+    for (std::size_t i = 0; i < names.size(); ++i) out += (i ? ", " : "") + names[i];
+    return out;
+  }
+  static py::object plain(const py::object& value) {
+    return py::hasattr(value, "tolist") ? value.attr("tolist")() : value;
+  }
+  static py::dict to_dict(const T& self, const std::vector<std::string>& fields) {
+    py::object obj = py::cast(self);
+    py::dict d;
+    for (const auto& f : fields) d[f.c_str()] = plain(obj.attr(f.c_str()));
+    return d;
+  }
+  static void assign(T& value, const py::dict& kwargs, const std::vector<std::string>& fields,
+                     const std::string& name) {
+    py::object obj = py::cast(&value, py::return_value_policy::reference);
+    for (const auto& item : kwargs) {
+      const auto key = item.first.cast<std::string>();
+      bool known = false;
+      for (const auto& f : fields) known = known || f == key;
+      if (!known) {
+        throw py::type_error(name + "() got an unexpected keyword '" + key +
+                             "'; valid keywords: " + join(fields));
+      }
+      obj.attr(key.c_str()) = item.second;
+    }
+  }
+
+  py::class_<T> cls_;
+  std::string name_;
+  std::shared_ptr<std::vector<std::string>> fields_;
+};
+
+}  // namespace quadrobust::bindings

@@ -1,0 +1,85 @@
+#pragma once
+// The 6-DOF Newton-Euler quadrotor of thesis eq 3.27, world frame Z up:
+//
+//   Xdd = (s_psi s_phi + c_psi s_theta c_phi) U1/m + D_X + F_drag,X/m
+//   Ydd = (-c_psi s_phi + s_psi s_theta c_phi) U1/m + D_Y + F_drag,Y/m
+//   Zdd = -g + c_theta c_phi U1/m + D_Z + F_drag,Z/m
+//   pd  = (Iyy-Izz)/Ixx q r - J/Ixx q w_p + U2/Ixx + D_phi   + tau_drag,x/Ixx
+//   qd  = (Izz-Ixx)/Iyy p r + J/Iyy p w_p + U3/Iyy + D_theta + tau_drag,y/Iyy
+//   rd  = (Ixx-Iyy)/Izz p q + U4/Izz + D_psi
+//   Euler rates = T(Theta) [p q r] (eq 3.8),  w_p = -w1 + w2 - w3 + w4 (eq 3.16)
+//
+// U comes from the rotor speeds through eq 3.25 (the Mixer). The disturbance
+// vector D of eq 3.26 (printed "D_X D_Z D_Z", meaning D_X D_Y D_Z) enters as
+// accelerations. Wind acts through the drag model of QuadrotorParams:
+// F_drag = -linear_drag (v - v_wind) in the world frame, and, with a centre of
+// pressure above the CoM, the torque r_cp x F_drag in the body frame.
+
+#include <Eigen/Core>
+
+#include "quadrobust/model/integrator.hpp"
+#include "quadrobust/model/mixer.hpp"
+#include "quadrobust/model/quadrotor_params.hpp"
+#include "quadrobust/model/quadrotor_state.hpp"
+
+namespace quadrobust {
+
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+/// What acts on the plant during one step (held constant over the step).
+struct PlantInput {
+  Eigen::Vector4d rotor_speed_command = Eigen::Vector4d::Zero();  ///< [rad/s], from the mixer
+  Eigen::Vector3d wind_velocity = Eigen::Vector3d::Zero();        ///< [m/s] world (mean + gust)
+  /// D = [D_X, D_Y, D_Z] [m/s^2] (world) and [D_phi, D_theta, D_psi] [rad/s^2] (body).
+  Vector6d disturbance = Vector6d::Zero();
+};
+
+class Quadrotor {
+ public:
+  explicit Quadrotor(const QuadrotorParams& params);
+
+  const QuadrotorParams& params() const { return params_; }
+  const Mixer& mixer() const { return mixer_; }
+
+  /// dx/dt of eq 3.27 for the state vector x. `extra_disturbance` is added to
+  /// input.disturbance (used for disturbances evaluated at the RK4 stage time).
+  StateVector derivative(const StateVector& x, const PlantInput& input,
+                         const Vector6d& extra_disturbance = Vector6d::Zero()) const;
+
+  /// Aerodynamic force in the world frame [N] for the relative air velocity.
+  Eigen::Vector3d drag_force(const StateVector& x, const Eigen::Vector3d& wind_velocity) const;
+
+  /// Everything eq 3.27 adds to the nominal rigid-body/rotor terms, as accelerations:
+  /// D plus the drag force / m and the drag torque / I. This is the lumped external
+  /// disturbance a disturbance observer tries to estimate (before parameter error).
+  Vector6d external_accelerations(const StateVector& x, const PlantInput& input,
+                                  const Vector6d& extra_disturbance = Vector6d::Zero()) const;
+
+  /// Advances the state over dt with `substeps` RK4 steps, inputs held.
+  QuadrotorState step(const QuadrotorState& state, const PlantInput& input, double dt,
+                      int substeps = 1) const {
+    return step(state, input, 0.0, dt, substeps, [](double) { return Vector6d::Zero(); });
+  }
+
+  /// As step(), plus a time-dependent disturbance `extra(t) -> Vector6d` evaluated
+  /// at every RK4 stage (periodic disturbances are then integrated to RK4 accuracy
+  /// instead of being held for the whole step).
+  template <typename ExtraDisturbance>
+  QuadrotorState step(const QuadrotorState& state, const PlantInput& input, double t, double dt,
+                      int substeps, ExtraDisturbance&& extra) const {
+    StateVector x0 = state.x;
+    if (params_.motor_time_constant == 0.0) x0.segment<4>(12) = input.rotor_speed_command;
+    auto f = [&](double time, const StateVector& x) { return derivative(x, input, extra(time)); };
+    return QuadrotorState{rk4_integrate(f, t, x0, dt, substeps)};
+  }
+
+  /// Hover equilibrium at `position` with yaw `yaw`: level, at rest, rotors at hover speed.
+  QuadrotorState hover_state(const Eigen::Vector3d& position, double yaw = 0.0) const;
+
+ private:
+  QuadrotorParams params_;
+  Mixer mixer_;
+  Eigen::Vector3d inertia_, inv_inertia_;
+};
+
+}  // namespace quadrobust

@@ -1,0 +1,29 @@
+#pragma once
+// Attitude kinematics with ZYX Euler angles Theta = [phi, theta, psi]
+// (roll, pitch, yaw), world frame Z up.
+//
+// rotation_matrix() is R = Rz(psi) Ry(theta) Rx(phi), body -> world. The thesis's
+// eq 3.6 prints three wrong entries: (1,2) -s_psi c_theta and (2,2) c_psi c_theta
+// (both need c_phi in place of c_theta), and (3,3) c_theta s_phi (needs
+// c_theta c_phi). We use the correct matrix, which is what eq 3.24/3.27 use.
+
+#include <Eigen/Core>
+
+namespace quadrobust {
+
+/// Body-to-world rotation R(Theta) of eq 3.6 (corrected), Theta = [phi, theta, psi].
+Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& euler);
+
+/// Third column of R: the body z axis in world coordinates (the thrust direction).
+Eigen::Vector3d body_z_axis(const Eigen::Vector3d& euler);
+
+/// T(Theta) of eq 3.8: Euler rates = T(Theta) * body rates. Singular at |theta| = pi/2.
+Eigen::Matrix3d euler_rate_matrix(const Eigen::Vector3d& euler);
+
+/// Inverse of T: body rates = W(Theta) * Euler rates.
+Eigen::Matrix3d body_rate_matrix(const Eigen::Vector3d& euler);
+
+/// Skew-symmetric matrix S(v) with S(v) w = v x w.
+Eigen::Matrix3d skew(const Eigen::Vector3d& v);
+
+}  // namespace quadrobust

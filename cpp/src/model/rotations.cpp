@@ -1,0 +1,53 @@
+#include "quadrobust/model/rotations.hpp"
+
+#include <cmath>
+
+namespace quadrobust {
+
+Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& euler) {
+  const double cf = std::cos(euler.x()), sf = std::sin(euler.x());
+  const double ct = std::cos(euler.y()), st = std::sin(euler.y());
+  const double cp = std::cos(euler.z()), sp = std::sin(euler.z());
+  Eigen::Matrix3d r;
+  r << cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf,
+       sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf,
+       -st,     ct * sf,                ct * cf;
+  return r;
+}
+
+Eigen::Vector3d body_z_axis(const Eigen::Vector3d& euler) {
+  const double cf = std::cos(euler.x()), sf = std::sin(euler.x());
+  const double ct = std::cos(euler.y()), st = std::sin(euler.y());
+  const double cp = std::cos(euler.z()), sp = std::sin(euler.z());
+  return {cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf};
+}
+
+Eigen::Matrix3d euler_rate_matrix(const Eigen::Vector3d& euler) {
+  const double cf = std::cos(euler.x()), sf = std::sin(euler.x());
+  const double ct = std::cos(euler.y()), tt = std::tan(euler.y());
+  Eigen::Matrix3d t;
+  t << 1.0, sf * tt, cf * tt,
+       0.0, cf,      -sf,
+       0.0, sf / ct, cf / ct;
+  return t;
+}
+
+Eigen::Matrix3d body_rate_matrix(const Eigen::Vector3d& euler) {
+  const double cf = std::cos(euler.x()), sf = std::sin(euler.x());
+  const double ct = std::cos(euler.y()), st = std::sin(euler.y());
+  Eigen::Matrix3d w;
+  w << 1.0, 0.0, -st,
+       0.0, cf,  sf * ct,
+       0.0, -sf, cf * ct;
+  return w;
+}
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d s;
+  s << 0.0, -v.z(), v.y(),
+       v.z(), 0.0, -v.x(),
+       -v.y(), v.x(), 0.0;
+  return s;
+}
+
+}  // namespace quadrobust

@@ -1,0 +1,11 @@
+"""quadrobust: robust quadrotor control research on a C++ simulation core.
+
+Everything heavy runs in C++ (:mod:`quadrobust._core`); this package re-exports
+it and adds the Python-side workflow. Units are SI, world frame Z up, Euler
+angles ZYX ``[phi, theta, psi]``.
+"""
+
+from ._core import *  # noqa: F401,F403
+from ._core import __doc__ as _core_doc  # noqa: F401
+
+__version__ = "0.1.0"

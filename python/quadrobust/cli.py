@@ -1,0 +1,107 @@
+"""The ``quadrobust`` command line.
+
+Until the controllers land (chapter 7 issue), the main job is ``quadrobust
+hover``: it flies the plant open loop at the hover thrust, first in calm air
+(where it must stay put) and then under Dryden gusts plus the thesis's eq 8.1
+periodic disturbance (where, with no controller, it is blown away), samples the
+IMU at hover, and prints what it did.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from . import _core as qr
+
+
+def _hover(args: argparse.Namespace) -> dict:
+    params = qr.QuadrotorParams()
+    plant = qr.Quadrotor(params)
+    dt, n = args.dt, int(round(args.duration / args.dt))
+    start = plant.hover_state([0.0, 0.0, args.altitude])
+    controls = np.tile([params.hover_thrust(), 0.0, 0.0, 0.0], (n, 1))
+    t0 = time.perf_counter()
+    calm = plant.simulate(start, controls, dt, substeps=1)
+    calm_drift = float(np.abs(calm["state"][-1, :3] - start.position).max())
+
+    report = {"duration_s": n * dt, "dt_s": dt, "steps": n, "calm_max_drift_m": calm_drift}
+    if args.gust != "none":
+        dryden = getattr(qr.DrydenParams, args.gust)(altitude=args.altitude)
+        wind = qr.WindField(qr.WindParams(mean_velocity=[args.mean_wind, 0.0, 0.0],
+                                          turbulence_enabled=True, turbulence=dryden),
+                            dt=dt, seed=args.seed)
+        air = wind.generate(n)
+        # eq 8.1 held over each step at its midpoint
+        periodic = qr.PeriodicDisturbance.thesis_position()
+        disturbance = periodic.evaluate_series((np.arange(n) + 0.5) * dt)
+        gusty = plant.simulate(start, controls, dt, substeps=1, wind_velocity=air,
+                               disturbance=disturbance)
+        offset = gusty["state"][-1, :3] - start.position
+        report.update({
+            "gust": args.gust,
+            "gust_sigma_m_s": list(map(float, dryden.sigma())),
+            "gust_air_velocity_std_m_s": list(map(float, air.std(axis=0))),
+            "disturbed_final_offset_m": list(map(float, offset)),
+        })
+    imu = qr.Imu(qr.ImuParams(), dt=dt, seed=args.seed)
+    deriv = plant.derivative(start, qr.PlantInput(rotor_speed_command=start.rotor_speeds))
+    samples = imu.sample_series(np.tile(start.as_array(), (n, 1)), np.tile(deriv, (n, 1)))
+    report["imu_accel_mean_at_hover_m_s2"] = list(map(float, samples["accel"].mean(axis=0)))
+    report["wall_seconds"] = time.perf_counter() - t0
+    return report
+
+
+def _print_hover(r: dict) -> None:
+    print(f"quadrobust hover: open-loop flight at U1 = m g for {r['duration_s']:.1f} s "
+          f"({r['steps']} RK4 steps of {r['dt_s'] * 1e3:.1f} ms); no controller yet")
+    print(f"  calm air: max drift from the start point {r['calm_max_drift_m']:.2e} m "
+          "(hover is an equilibrium)")
+    if "gust" in r:
+        s = ", ".join(f"{v:.2f}" for v in r["gust_sigma_m_s"])
+        m = ", ".join(f"{v:.2f}" for v in r["gust_air_velocity_std_m_s"])
+        o = ", ".join(f"{v:+.2f}" for v in r["disturbed_final_offset_m"])
+        print(f"  {r['gust']} Dryden gusts (sigma u,v,w = {s} m/s; sampled std {m} m/s) + eq 8.1:")
+        print(f"    final offset X, Y, Z = {o} m: without a controller the vehicle is blown away")
+    a = ", ".join(f"{v:.3f}" for v in r["imu_accel_mean_at_hover_m_s2"])
+    print(f"  IMU at hover: mean specific force (body x, y, z) = {a} m/s^2 (+g on body z)")
+    print(f"  wall time {r['wall_seconds']:.3f} s")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="quadrobust", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    hover = sub.add_parser("hover", help="open-loop hover demo of the plant, gusts and IMU")
+    hover.add_argument("--duration", type=float, default=10.0, help="seconds to fly (default 10)")
+    hover.add_argument("--dt", type=float, default=1e-3, help="step [s] (default 0.001)")
+    hover.add_argument("--altitude", type=float, default=10.0, help="hover altitude [m] (default 10)")
+    hover.add_argument("--gust", choices=["none", "light", "moderate", "severe"], default="light",
+                       help="MIL-F-8785C turbulence preset (default light)")
+    hover.add_argument("--mean-wind", type=float, default=3.0,
+                       help="mean wind along world X [m/s] (default 3)")
+    hover.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    hover.add_argument("--json", action="store_true", help="print one JSON object")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "hover":
+            if not (args.duration > 0 and args.dt > 0 and args.duration >= args.dt):
+                parser.error("--duration and --dt must be > 0 with duration >= dt")
+            report = _hover(args)
+            print(json.dumps(report)) if args.json else _print_hover(report)
+    except (ValueError, qr.DivergenceError) as err:
+        print(f"quadrobust: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

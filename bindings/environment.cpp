@@ -1,6 +1,303 @@
-// Bindings for cpp/include/quadrobust/environment (filled in by the environment work).
+// Bindings for cpp/include/quadrobust/environment: Dryden turbulence, periodic
+// disturbances, wind field. Series come back as numpy arrays, one row per sample.
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "params_binding.hpp"
+#include "quadrobust/environment/dryden_turbulence.hpp"
+#include "quadrobust/environment/periodic_disturbance.hpp"
+#include "quadrobust/environment/wind_field.hpp"
 
 namespace quadrobust::bindings {
-void define_environment(pybind11::module_&) {}
+
+namespace py = pybind11;
+
+namespace {
+
+std::string repr_of(const py::object& value) {
+  return py::repr(py::hasattr(value, "tolist") ? value.attr("tolist")() : value).cast<std::string>();
+}
+
+/// A 1-D view of `values`: accepts (n,), (n, 1) and (1, n), any order or stride.
+Eigen::VectorXd vector_from(const py::array_t<double, py::array::forcecast>& values,
+                            const char* owner_field) {
+  const py::ssize_t nd = values.ndim();
+  if (nd > 2 || (nd == 2 && values.shape(0) != 1 && values.shape(1) != 1)) {
+    std::string shape;
+    for (py::ssize_t i = 0; i < nd; ++i) shape += (i ? ", " : "") + std::to_string(values.shape(i));
+    throw std::invalid_argument(std::string(owner_field) + " (shape (" + shape +
+                                ")) must be 1-D, (n, 1) or (1, n)");
+  }
+  Eigen::VectorXd out(values.size());
+  const auto flat = values.attr("reshape")(-1).cast<py::array_t<double, py::array::forcecast>>();
+  const auto view = flat.unchecked<1>();
+  for (py::ssize_t i = 0; i < view.shape(0); ++i) out(i) = view(i);
+  return out;
+}
+
+PeriodicDisturbance::GainMatrix gain_matrix_from(const std::optional<Eigen::MatrixXd>& gains,
+                                                 std::size_t series_count) {
+  if (!gains) {
+    if (series_count != 0) {
+      throw std::invalid_argument("PeriodicDisturbance.gains (None) must be a (6, " +
+                                  std::to_string(series_count) +
+                                  ") array when series are given");
+    }
+    return PeriodicDisturbance::GainMatrix(6, 0);
+  }
+  if (gains->rows() != 6) {
+    throw std::invalid_argument("PeriodicDisturbance.gains (shape (" +
+                                std::to_string(gains->rows()) + ", " +
+                                std::to_string(gains->cols()) +
+                                ")) must have 6 rows, one per channel X, Y, Z, phi, theta, psi");
+  }
+  return *gains;
+}
+
+void define_dryden(py::module_& m) {
+  auto params =
+      ParamsClass<DrydenParams>(
+          m, "DrydenParams",
+          "MIL-F-8785C low-altitude Dryden model (10..1000 ft). Default: light turbulence "
+          "(W20 = 15 kn) at 10 m. The advection speed is max(mean wind, airspeed, "
+          "min_advection_speed): a hovering vehicle sees the gust field carried by the wind.")
+          .field("altitude", &DrydenParams::altitude,
+                 "h [m] above ground, within [3.048, 304.8] (10..1000 ft)")
+          .field("wind_speed_at_20ft", &DrydenParams::wind_speed_at_20ft,
+                 "W20 [m/s] >= 0, mean wind 20 ft above ground; sigma_w = 0.1 W20")
+          .field("airspeed", &DrydenParams::airspeed,
+                 "[m/s] >= 0, vehicle speed relative to the mean air (0 when hovering)")
+          .field("min_advection_speed", &DrydenParams::min_advection_speed,
+                 "[m/s] > 0, floor of the advection speed V (calm air)")
+          .finish();
+  params
+      .def_static("light", &DrydenParams::light, py::arg("altitude") = 10.0,
+                  "Light turbulence, W20 = 15 knots, at `altitude` [m].")
+      .def_static("moderate", &DrydenParams::moderate, py::arg("altitude") = 10.0,
+                  "Moderate turbulence, W20 = 30 knots, at `altitude` [m].")
+      .def_static("severe", &DrydenParams::severe, py::arg("altitude") = 10.0,
+                  "Severe turbulence, W20 = 45 knots, at `altitude` [m].")
+      .def("sigma", &DrydenParams::sigma, "[sigma_u, sigma_v, sigma_w] [m/s].")
+      .def("scale_lengths", &DrydenParams::scale_lengths, "[L_u, L_v, L_w] [m].")
+      .def("advection_speed", &DrydenParams::advection_speed, py::arg("mean_wind_speed"),
+           "V = max(mean_wind_speed, airspeed, min_advection_speed) [m/s].");
+  params.attr("KNOT") = DrydenParams::kKnot;
+  params.attr("FOOT") = DrydenParams::kFoot;
+
+  py::class_<DrydenTurbulence>(
+      m, "DrydenTurbulence",
+      "Seeded Dryden gust generator (MIL-F-8785C forming filters, exactly discretised, "
+      "started in the stationary distribution). Gusts [u, v, w] [m/s] are in the wind "
+      "frame: u along the mean wind, w up.")
+      .def(py::init<const DrydenParams&, double, double, std::uint64_t>(), py::arg("params"),
+           py::arg("mean_wind_speed"), py::arg("dt"), py::arg("seed") = 0,
+           "mean_wind_speed [m/s] >= 0 sets the advection speed; dt [s] > 0 the sample time.")
+      .def("step", &DrydenTurbulence::step,
+           "The gust [u, v, w] [m/s] at the current sample; then advance one dt.")
+      .def(
+          "generate",
+          [](DrydenTurbulence& d, py::ssize_t n) { return d.generate(static_cast<Eigen::Index>(n)); },
+          py::arg("n"), py::call_guard<py::gil_scoped_release>(),
+          "n successive gusts as an (n, 3) array [u, v, w] [m/s], in one C++ call.")
+      .def("reset", &DrydenTurbulence::reset, py::arg("seed"),
+           "Restart as if freshly constructed with `seed`.")
+      .def(
+          "psd",
+          [](const DrydenTurbulence& d, const py::array_t<double, py::array::forcecast>& omega) {
+            return d.psd(vector_from(omega, "DrydenTurbulence.psd.omega"));
+          },
+          py::arg("omega"),
+           "Analytic one-sided spectra (n, 3) [(m/s)^2/(rad/s)] at omega [rad/s] >= 0; each "
+           "column integrates over [0, inf) to sigma^2.")
+      .def_property_readonly(
+          "params", [](const DrydenTurbulence& d) { return d.params(); }, "The model parameters (a copy).")
+      .def_property_readonly("mean_wind_speed", &DrydenTurbulence::mean_wind_speed,
+                             "Mean wind speed given at construction [m/s].")
+      .def_property_readonly("sigma", &DrydenTurbulence::sigma, "[sigma_u, sigma_v, sigma_w] [m/s].")
+      .def_property_readonly("scale_lengths", &DrydenTurbulence::scale_lengths,
+                             "[L_u, L_v, L_w] [m].")
+      .def_property_readonly("advection_speed", &DrydenTurbulence::advection_speed,
+                             "Advection speed V in use [m/s].")
+      .def_property_readonly("dt", &DrydenTurbulence::dt, "Sample time [s].")
+      .def_property_readonly(
+          "state_space",
+          [](const DrydenTurbulence& d) {
+            const DrydenStateSpace& s = d.state_space();
+            py::dict out;
+            out["a"] = s.a;
+            out["g"] = s.g;
+            out["c"] = s.c;
+            out["ad"] = s.ad;
+            out["qd"] = s.qd;
+            out["stationary_covariance"] = s.stationary_covariance;
+            return out;
+          },
+          "The 5-state realisation (x' = a x + g n, n unit-intensity white noise, "
+          "[u, v, w] = c x) and its discretisation ad = exp(a dt), qd, as a dict of arrays.")
+      .def("__repr__", [](const DrydenTurbulence& d) {
+        return "DrydenTurbulence(params=" + repr_of(py::cast(d.params())) +
+               ", mean_wind_speed=" + repr_of(py::float_(d.mean_wind_speed())) +
+               ", dt=" + repr_of(py::float_(d.dt())) + ")";
+      });
+}
+
+void define_periodic(py::module_& m) {
+  ParamsClass<HarmonicSeries>(m, "HarmonicSeries",
+                              "sum_{j=1..N} a_j sin(j w0 t + phi_j); evaluated with one sin/cos "
+                              "of w0 t and a complex-rotation recurrence.")
+      .field("fundamental", &HarmonicSeries::fundamental, "w0 [rad/s] > 0")
+      .field("amplitudes", &HarmonicSeries::amplitudes,
+             "a_j, j = 1..N [unit of the channel it drives]")
+      .field("phases", &HarmonicSeries::phases, "phi_j [rad]; empty = all zero, else N entries")
+      .finish()
+      .def("harmonics", &HarmonicSeries::harmonics, "Number of harmonics N.")
+      .def("evaluate", &HarmonicSeries::evaluate, py::arg("t"), "s(t) at one time t [s].")
+      .def_static("sine", &HarmonicSeries::sine, py::arg("amplitude"), py::arg("frequency"),
+                  py::arg("phase") = 0.0,
+                  "amplitude sin(frequency t + phase) as a one-term series (frequency [rad/s]).");
+
+  auto cls = py::class_<PeriodicDisturbance>(
+      m, "PeriodicDisturbance",
+      "D(t) = offset + gains @ [s_1(t) .. s_S(t)] on the six channels of eq 3.26: "
+      "[D_X, D_Y, D_Z] [m/s^2] world, [D_phi, D_theta, D_psi] [rad/s^2] body. Channels "
+      "0..5 = X, Y, Z, phi, theta, psi.");
+  cls.def(py::init([](std::vector<HarmonicSeries> series, std::optional<Eigen::MatrixXd> gains,
+                      const Vector6d& offset) {
+            const auto g = gain_matrix_from(gains, series.size());
+            return PeriodicDisturbance(std::move(series), g, offset);
+          }),
+          py::arg("series") = std::vector<HarmonicSeries>{}, py::arg("gains") = py::none(),
+          py::arg("offset") = Vector6d::Zero(),
+          "series: list of HarmonicSeries; gains: (6, len(series)) array; offset: 6 "
+          "constants. No arguments: D(t) = 0.")
+      .def("evaluate", &PeriodicDisturbance::evaluate, py::arg("t"), "D(t), 6 entries, at time t [s].")
+      .def(
+          "evaluate_series",
+          [](const PeriodicDisturbance& d, const py::array_t<double, py::array::forcecast>& times) {
+            const Eigen::VectorXd t = vector_from(times, "PeriodicDisturbance.evaluate_series.times");
+            py::gil_scoped_release release;
+            return d.evaluate_series(t);
+          },
+          py::arg("times"),
+           "D at each time [s] as an (n, 6) array, in one C++ call.")
+      .def("add_series",
+           py::overload_cast<int, const HarmonicSeries&, double>(&PeriodicDisturbance::add_series),
+           py::arg("channel"), py::arg("series"), py::arg("gain") = 1.0,
+           py::return_value_policy::reference_internal,
+           "Add gain * series on one channel (0..5); returns self.")
+      .def("add_series",
+           py::overload_cast<const HarmonicSeries&, const Vector6d&>(&PeriodicDisturbance::add_series),
+           py::arg("series"), py::arg("gains"), py::return_value_policy::reference_internal,
+           "Add series on all six channels with per-channel gains (6,); returns self.")
+      .def("add_sine", &PeriodicDisturbance::add_sine, py::arg("channel"), py::arg("amplitude"),
+           py::arg("frequency"), py::arg("phase") = 0.0, py::return_value_policy::reference_internal,
+           "Add amplitude sin(frequency t + phase) on one channel (frequency [rad/s] > 0); "
+           "returns self.")
+      .def("add_offset", &PeriodicDisturbance::add_offset, py::arg("offset"),
+           py::return_value_policy::reference_internal, "Add constants (6,) to the offset; returns self.")
+      .def_static("sum_of_sines", &PeriodicDisturbance::sum_of_sines, py::arg("channel"),
+                  py::arg("amplitudes"), py::arg("frequencies"),
+                  py::arg("phases") = std::vector<double>{},
+                  "sum_i amplitudes[i] sin(frequencies[i] t + phases[i]) on one channel "
+                  "(frequencies [rad/s] > 0; phases empty = 0).")
+      .def_static("thesis_position", &PeriodicDisturbance::thesis_position,
+                  "Eq 8.1: D_X = D_Y = D_Z = sum_{j=1..10} sin(15 j t) [m/s^2].")
+      .def_static("thesis_attitude", &PeriodicDisturbance::thesis_attitude,
+                  "Eq 8.2: D_phi = D_theta = D_psi = sum_{j=1..5} 2 sin(2 pi 15 j t) [rad/s^2].")
+      .def_static("thesis", &PeriodicDisturbance::thesis, "Eq 8.1 plus eq 8.2.")
+      .def_static("constant", &PeriodicDisturbance::constant, py::arg("offset"),
+                  "D(t) = offset (6 constants).")
+      .def_property_readonly("series", &PeriodicDisturbance::series,
+                             "The harmonic series (a list of copies).")
+      .def_property_readonly("gains", &PeriodicDisturbance::gains,
+                             "(6, S) gains from series values to channels.")
+      .def_property_readonly("offset", &PeriodicDisturbance::offset, "Constant per channel (6,).")
+      .def(
+          "__add__",
+          [](const PeriodicDisturbance& a, const PeriodicDisturbance& b) { return a + b; },
+          py::is_operator(), "The sum of both disturbances.")
+      .def(
+          "__eq__",
+          [](const PeriodicDisturbance& a, const py::object& b) {
+            return py::isinstance<PeriodicDisturbance>(b) && a == b.cast<const PeriodicDisturbance&>();
+          },
+          py::is_operator(), "Same series, gains and offset.")
+      .def("__copy__", [](const PeriodicDisturbance& d) { return PeriodicDisturbance(d); },
+           "A copy.")
+      .def("__deepcopy__",
+           [](const PeriodicDisturbance& d, const py::dict&) { return PeriodicDisturbance(d); },
+           py::arg("memo"), "A copy.")
+      .def("__repr__",
+           [](const PeriodicDisturbance& d) {
+             py::object o = py::cast(d);
+             return "PeriodicDisturbance(series=" + repr_of(o.attr("series")) +
+                    ", gains=" + repr_of(o.attr("gains")) + ", offset=" + repr_of(o.attr("offset")) +
+                    ")";
+           })
+      .def(py::pickle(
+          [](const PeriodicDisturbance& d) {
+            return py::make_tuple(d.series(), Eigen::MatrixXd(d.gains()), d.offset());
+          },
+          [](const py::tuple& state) {
+            if (state.size() != 3) throw std::invalid_argument("PeriodicDisturbance pickle state must have 3 items");
+            return PeriodicDisturbance(state[0].cast<std::vector<HarmonicSeries>>(),
+                                       state[1].cast<Eigen::MatrixXd>(), state[2].cast<Vector6d>());
+          }));
+  cls.attr("__hash__") = py::none();
+}
+
+void define_wind(py::module_& m) {
+  ParamsClass<WindParams>(m, "WindParams",
+                          "Mean wind plus optional Dryden gusts. The gusts are rotated from the "
+                          "wind frame (x along the horizontal mean wind, z up) into the world.")
+      .field("mean_velocity", &WindParams::mean_velocity, "[m/s] world air velocity (3,)")
+      .field("turbulence_enabled", &WindParams::turbulence_enabled, "add Dryden gusts")
+      .field("turbulence", &WindParams::turbulence,
+             "DrydenParams of the gusts (validated even when disabled)")
+      .finish()
+      .def("horizontal_mean_speed", &WindParams::horizontal_mean_speed,
+           "|(mean_x, mean_y)| [m/s], the Dryden advection input.");
+
+  py::class_<WindField>(m, "WindField",
+                        "World air velocity = mean + R_wind @ Dryden gust, sampled every dt.")
+      .def(py::init<const WindParams&, double, std::uint64_t>(), py::arg("params"), py::arg("dt"),
+           py::arg("seed") = 0, "dt [s] > 0 is the sample time.")
+      .def("step", &WindField::step, "World air velocity [m/s] at the current sample; then advance one dt.")
+      .def(
+          "generate",
+          [](WindField& w, py::ssize_t n) { return w.generate(static_cast<Eigen::Index>(n)); },
+          py::arg("n"), py::call_guard<py::gil_scoped_release>(),
+          "n successive world air velocities as an (n, 3) array [m/s], in one C++ call.")
+      .def("reset", &WindField::reset, py::arg("seed"), "Restart the gusts as if freshly seeded.")
+      .def_property_readonly(
+          "params", [](const WindField& w) { return w.params(); }, "The wind parameters (a copy).")
+      .def_property_readonly("mean_velocity", &WindField::mean_velocity, "[m/s] world mean wind (3,).")
+      .def_property_readonly("dt", &WindField::dt, "Sample time [s].")
+      .def_property_readonly("wind_to_world", &WindField::wind_to_world,
+                             "(3, 3) rotation from the wind frame to the world.")
+      .def_property_readonly(
+          "turbulence", [](const WindField& w) { return w.turbulence(); },
+          "The gust generator (a copy of its current state).")
+      .def("__repr__", [](const WindField& w) {
+        return "WindField(params=" + repr_of(py::cast(w.params())) +
+               ", dt=" + repr_of(py::float_(w.dt())) + ")";
+      });
+}
+
+}  // namespace
+
+void define_environment(py::module_& m) {
+  define_dryden(m);
+  define_periodic(m);
+  define_wind(m);
+}
+
 }  // namespace quadrobust::bindings

@@ -162,7 +162,9 @@ void define_model(py::module_& m) {
                     "Rotor mixing of eq 3.25: U = [U1 thrust N, U2..U4 torques N m] <-> squared "
                     "rotor speeds, with saturation that reports what was clipped.")
       .def(py::init<const QuadrotorParams&>(), py::arg("params"))
-      .def_property_readonly("allocation_matrix", &Mixer::allocation_matrix, "A of U = A w^2")
+      .def_property_readonly(
+          "allocation_matrix", [](const Mixer& mx) -> Eigen::Matrix4d { return mx.allocation_matrix(); },
+          "A of U = A w^2 (a copy)")
       .def("controls_from_squared_speeds", &Mixer::controls_from_squared_speeds,
            py::arg("squared_speeds"), "U = A w^2")
       .def("squared_speeds_from_controls", &Mixer::squared_speeds_from_controls, py::arg("controls"),
@@ -172,8 +174,11 @@ void define_model(py::module_& m) {
 
   py::class_<Quadrotor>(m, "Quadrotor", "The 6-DOF Newton-Euler plant of thesis eq 3.27 (Z up).")
       .def(py::init<const QuadrotorParams&>(), py::arg("params"))
-      .def_property_readonly("params", &Quadrotor::params, "The plant's parameters (a copy).")
-      .def_property_readonly("mixer", &Quadrotor::mixer, "The plant's rotor mixer (a copy).")
+      .def_property_readonly(
+          "params", [](const Quadrotor& q) { return q.params(); },
+          "The plant's parameters (a copy: a plant's parameters are fixed once it is built).")
+      .def_property_readonly(
+          "mixer", [](const Quadrotor& q) { return q.mixer(); }, "The plant's rotor mixer (a copy).")
       .def(
           "derivative",
           [](const Quadrotor& q, const QuadrotorState& s, const PlantInput& in) -> StateVector {

@@ -64,9 +64,9 @@ class ParamsClass {
     });
     cls_.def("to_dict", [fields](const T& self) { return to_dict(self, *fields); },
              "The fields as a dict of plain Python values (lists for vectors).");
-    cls_.def_property_readonly_static(
-        "field_names", [fields](const py::object&) { return *fields; },
-        "Names of the fields, in declaration order.");
+    // A plain class attribute (a tuple of the field names in declaration order): a
+    // static property would lose its docstring in pybind11.
+    cls_.attr("field_names") = py::tuple(py::cast(*fields));
     cls_.def(
         "__eq__",
         [fields](const T& a, const py::object& other) {

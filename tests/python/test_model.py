@@ -139,3 +139,9 @@ def test_derivative_at_hover_is_zero(plant):
     s = plant.hover_state([0, 0, 1])
     inp = qr.PlantInput(rotor_speed_command=s.rotor_speeds)
     np.testing.assert_allclose(plant.derivative(s, inp), np.zeros(16), atol=1e-12)
+
+
+def test_plant_params_are_a_copy_not_a_back_door(plant):
+    p = plant.params
+    p.mass = -1.0
+    assert plant.params.mass == 1.15

@@ -39,7 +39,7 @@ void ImuParams::validate() const {
   require_positive(owner, "gravity", gravity);
 }
 
-double wrap_angle(double angle) {
+double Imu::wrap_yaw(double angle) {
   // std::remainder is exact and lands in [-pi, pi]; move the -pi end to +pi.
   double wrapped = std::remainder(angle, kTwoPi);
   if (wrapped <= -kPi) wrapped += kTwoPi;
@@ -88,8 +88,8 @@ ImuMeasurement Imu::sample(const QuadrotorState& state, const StateVector& state
   out.gyro = state.body_rates() + gyro_bias_ + gyro_noise_std_ * normal3(gyro_noise_);
   out.mag = rotation.transpose() * params_.magnetic_field + params_.mag_bias +
             mag_noise_std_ * normal3(mag_noise_);
-  out.yaw = wrap_angle(state.x(8) + params_.yaw_bias +
-                       params_.yaw_noise_std * yaw_noise_.standard_normal());
+  out.yaw = wrap_yaw(state.x(8) + params_.yaw_bias +
+                     params_.yaw_noise_std * yaw_noise_.standard_normal());
   return out;
 }
 

@@ -5,12 +5,12 @@
 
 #include <Eigen/Core>
 
+#include "quadrobust/common/eigen_types.hpp"
+
 #include "quadrobust/model/quadrotor.hpp"
 
 namespace quadrobust {
 
-template <int Cols>
-using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Cols, Eigen::RowMajor>;
 
 struct OpenLoopTrajectory {
   Eigen::VectorXd time;                                          ///< (N+1) [s]

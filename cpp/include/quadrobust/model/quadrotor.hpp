@@ -17,6 +17,8 @@
 
 #include <Eigen/Core>
 
+#include "quadrobust/common/eigen_types.hpp"
+
 #include "quadrobust/model/integrator.hpp"
 #include "quadrobust/model/mixer.hpp"
 #include "quadrobust/model/quadrotor_params.hpp"
@@ -24,7 +26,6 @@
 
 namespace quadrobust {
 
-using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 /// What acts on the plant during one step (held constant over the step).
 struct PlantInput {

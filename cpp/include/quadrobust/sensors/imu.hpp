@@ -114,9 +114,6 @@ struct ImuStreams {
   static constexpr std::uint64_t gyro_bias_walk = 0x5E500006;
 };
 
-/// Wraps an angle to (-pi, pi].
-double wrap_angle(double angle);
-
 class Imu {
  public:
   /// Validates params; dt [s] is the sample period (> 0, finite).
@@ -149,6 +146,9 @@ class Imu {
 
   /// Restarts noise and biases as if freshly constructed with this seed.
   void reset(std::uint64_t seed);
+
+  /// Wraps an angle to (-pi, pi] (how the yaw measurement is reported).
+  static double wrap_yaw(double angle);
 
  private:
   ImuParams params_;

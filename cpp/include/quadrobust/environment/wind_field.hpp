@@ -1,0 +1,58 @@
+#pragma once
+// Air velocity at the vehicle: a constant mean wind plus (optionally) Dryden gusts.
+//
+//   v_air(t_k) = mean_velocity + R_wind * [u, v, w]_k          (world frame, Z up)
+//
+// The gusts come from DrydenTurbulence in the wind frame: x along the horizontal
+// mean wind heading psi_w = atan2(mean_y, mean_x) (world x if the horizontal mean is
+// below 1e-9 m/s), z up, y completing the right-handed frame; R_wind is the
+// rotation by psi_w about world z. The Dryden advection speed uses the horizontal
+// mean wind speed |(mean_x, mean_y)| (see dryden_turbulence.hpp for the floor).
+
+#include <Eigen/Core>
+
+#include "quadrobust/common/eigen_types.hpp"
+#include <cstdint>
+
+#include "quadrobust/environment/dryden_turbulence.hpp"
+
+namespace quadrobust {
+
+struct WindParams {
+  Eigen::Vector3d mean_velocity = Eigen::Vector3d::Zero();  ///< [m/s] world air velocity, finite
+  bool turbulence_enabled = false;                          ///< add Dryden gusts
+  DrydenParams turbulence{};  ///< gust model (validated even when disabled)
+
+  /// Throws std::invalid_argument naming the first offending field.
+  void validate() const;
+  /// |(mean_x, mean_y)| [m/s]: the Dryden advection input.
+  double horizontal_mean_speed() const;
+};
+
+class WindField {
+ public:
+  /// dt [s] > 0 is the sample time of step().
+  WindField(const WindParams& params, double dt, std::uint64_t seed = 0);
+
+  /// World air velocity [m/s] at the current sample, then advances one dt. Allocates nothing.
+  Eigen::Vector3d step();
+  /// n successive step() values as an (n, 3) matrix.
+  RowMatrix<3> generate(Eigen::Index n);
+  /// Restarts the gusts as if freshly constructed with `seed`.
+  void reset(std::uint64_t seed);
+
+  const WindParams& params() const { return params_; }
+  const Eigen::Vector3d& mean_velocity() const { return params_.mean_velocity; }
+  double dt() const { return turbulence_.dt(); }
+  /// Wind frame -> world rotation R_wind.
+  const Eigen::Matrix3d& wind_to_world() const { return wind_to_world_; }
+  /// The gust generator (used only if params().turbulence_enabled).
+  const DrydenTurbulence& turbulence() const { return turbulence_; }
+
+ private:
+  WindParams params_;
+  Eigen::Matrix3d wind_to_world_;
+  DrydenTurbulence turbulence_;
+};
+
+}  // namespace quadrobust

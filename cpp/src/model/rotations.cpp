@@ -4,10 +4,11 @@
 
 namespace quadrobust {
 
-Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& euler) {
-  const double cf = std::cos(euler.x()), sf = std::sin(euler.x());
-  const double ct = std::cos(euler.y()), st = std::sin(euler.y());
-  const double cp = std::cos(euler.z()), sp = std::sin(euler.z());
+EulerTrig::EulerTrig(const Eigen::Vector3d& euler)
+    : cf(std::cos(euler.x())), sf(std::sin(euler.x())), ct(std::cos(euler.y())),
+      st(std::sin(euler.y())), cp(std::cos(euler.z())), sp(std::sin(euler.z())) {}
+
+Eigen::Matrix3d EulerTrig::rotation() const {
   Eigen::Matrix3d r;
   r << cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf,
        sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf,
@@ -15,12 +16,9 @@ Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& euler) {
   return r;
 }
 
-Eigen::Vector3d body_z_axis(const Eigen::Vector3d& euler) {
-  const double cf = std::cos(euler.x()), sf = std::sin(euler.x());
-  const double ct = std::cos(euler.y()), st = std::sin(euler.y());
-  const double cp = std::cos(euler.z()), sp = std::sin(euler.z());
-  return {cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf};
-}
+Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& euler) { return EulerTrig(euler).rotation(); }
+
+Eigen::Vector3d body_z_axis(const Eigen::Vector3d& euler) { return EulerTrig(euler).body_z(); }
 
 Eigen::Matrix3d euler_rate_matrix(const Eigen::Vector3d& euler) {
   const double cf = std::cos(euler.x()), sf = std::sin(euler.x());

@@ -23,6 +23,7 @@
 #include "quadrobust/model/mixer.hpp"
 #include "quadrobust/model/quadrotor_params.hpp"
 #include "quadrobust/model/quadrotor_state.hpp"
+#include "quadrobust/model/rotations.hpp"
 
 namespace quadrobust {
 
@@ -78,6 +79,9 @@ class Quadrotor {
   QuadrotorState hover_state(const Eigen::Vector3d& position, double yaw = 0.0) const;
 
  private:
+  Vector6d external_accelerations(const StateVector& x, const EulerTrig& trig,
+                                  const PlantInput& input, const Vector6d& extra) const;
+
   QuadrotorParams params_;
   Mixer mixer_;
   Eigen::Vector3d inertia_, inv_inertia_;

@@ -11,6 +11,23 @@
 
 namespace quadrobust {
 
+/// Sines and cosines of the three Euler angles, computed once and shared by
+/// R, its third column and T (the plant's derivative needs all three; computing
+/// the trigonometry once is most of its cost).
+struct EulerTrig {
+  double cf, sf, ct, st, cp, sp;  ///< cos/sin of phi, theta, psi
+  explicit EulerTrig(const Eigen::Vector3d& euler);
+  /// R(Theta), body -> world.
+  Eigen::Matrix3d rotation() const;
+  /// Third column of R: the thrust direction in the world frame.
+  Eigen::Vector3d body_z() const { return {cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf}; }
+  /// T(Theta) * body_rates without forming T.
+  Eigen::Vector3d euler_rates(const Eigen::Vector3d& body_rates) const {
+    const double a = sf * body_rates.y() + cf * body_rates.z();
+    return {body_rates.x() + a * st / ct, cf * body_rates.y() - sf * body_rates.z(), a / ct};
+  }
+};
+
 /// Body-to-world rotation R(Theta) of eq 3.6 (corrected), Theta = [phi, theta, psi].
 Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& euler);
 

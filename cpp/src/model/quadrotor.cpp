@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "quadrobust/common/validation.hpp"
+
 
 namespace quadrobust {
 
@@ -64,6 +66,11 @@ StateVector Quadrotor::derivative(const StateVector& x, const PlantInput& input,
     dx.segment<4>(12).setZero();
   }
   return dx;
+}
+
+void Quadrotor::check_step(double dt, int substeps) {
+  require_positive("Quadrotor.step", "dt", dt);
+  if (substeps < 1) throw_invalid_field("Quadrotor.step", "substeps", substeps, "be >= 1");
 }
 
 QuadrotorState Quadrotor::hover_state(const Eigen::Vector3d& position, double yaw) const {

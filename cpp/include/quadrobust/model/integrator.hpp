@@ -1,37 +1,34 @@
 #pragma once
-// Classical fixed-step Runge-Kutta 4 for any Eigen vector type.
+// Classical fixed-step Runge-Kutta 4 for dx/dt = f(x, u(t)), where u(t) is an
+// exogenous forcing (for the plant: the time-dependent disturbance D(t)).
 //
-// `f(t, x)` returns dx/dt. Fixed-size vectors keep every stage on the stack, so
-// a step allocates nothing. rk4_integrate() splits one interval into
-// `substeps` equal RK4 steps (the plant is usually integrated finer than the
-// controller runs).
+// The interval dt is split into `substeps` equal RK4 steps. The forcing is
+// evaluated at the stage times t_i, t_i + h/2, t_i + h only: the two middle
+// stages share u(t_i + h/2), and a sub-step's end value is the next sub-step's
+// start value, so u is called 2 * substeps + 1 times instead of 4 * substeps.
+// With fixed-size Eigen vectors every stage lives on the stack: nothing allocates.
 
-#include <stdexcept>
-#include <string>
+#include <utility>
 
 namespace quadrobust {
 
-template <typename Vector, typename Derivative>
-Vector rk4_step(Derivative&& f, double t, const Vector& x, double h) {
-  const Vector k1 = f(t, x);
-  const Vector k2 = f(t + 0.5 * h, Vector(x + (0.5 * h) * k1));
-  const Vector k3 = f(t + 0.5 * h, Vector(x + (0.5 * h) * k2));
-  const Vector k4 = f(t + h, Vector(x + h * k3));
-  return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-}
-
-template <typename Vector, typename Derivative>
-Vector rk4_integrate(Derivative&& f, double t, const Vector& x, double dt, int substeps) {
-  if (!(dt > 0.0)) {
-    throw std::invalid_argument("rk4_integrate: dt (" + std::to_string(dt) + ") must be > 0");
-  }
-  if (substeps < 1) {
-    throw std::invalid_argument("rk4_integrate: substeps (" + std::to_string(substeps) +
-                                ") must be >= 1");
-  }
+template <typename Vector, typename Derivative, typename Forcing>
+Vector rk4_integrate(Derivative&& f, Forcing&& u, double t, const Vector& x, double dt,
+                     int substeps) {
   const double h = dt / substeps;
   Vector y = x;
-  for (int i = 0; i < substeps; ++i) y = rk4_step(f, t + i * h, y, h);
+  auto u_start = u(t);
+  for (int i = 0; i < substeps; ++i) {
+    const double t_i = t + i * h;
+    const auto u_mid = u(t_i + 0.5 * h);
+    const auto u_end = u(t_i + h);
+    const Vector k1 = f(y, u_start);
+    const Vector k2 = f(Vector(y + (0.5 * h) * k1), u_mid);
+    const Vector k3 = f(Vector(y + (0.5 * h) * k2), u_mid);
+    const Vector k4 = f(Vector(y + h * k3), u_end);
+    y += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    u_start = std::move(u_end);
+  }
   return y;
 }
 

@@ -60,25 +60,27 @@ class Quadrotor {
   /// Advances the state over dt with `substeps` RK4 steps, inputs held.
   QuadrotorState step(const QuadrotorState& state, const PlantInput& input, double dt,
                       int substeps = 1) const {
-    return step(state, input, 0.0, dt, substeps, [](double) { return Vector6d::Zero(); });
+    return step(state, input, 0.0, dt, substeps, [](double) -> Vector6d { return Vector6d::Zero(); });
   }
 
   /// As step(), plus a time-dependent disturbance `extra(t) -> Vector6d` evaluated
-  /// at every RK4 stage (periodic disturbances are then integrated to RK4 accuracy
-  /// instead of being held for the whole step).
+  /// at the RK4 stage times (periodic disturbances are then integrated to RK4
+  /// accuracy instead of being held for the whole step); see rk4_integrate.
   template <typename ExtraDisturbance>
   QuadrotorState step(const QuadrotorState& state, const PlantInput& input, double t, double dt,
                       int substeps, ExtraDisturbance&& extra) const {
+    check_step(dt, substeps);
     StateVector x0 = state.x;
     if (params_.motor_time_constant == 0.0) x0.segment<4>(12) = input.rotor_speed_command;
-    auto f = [&](double time, const StateVector& x) { return derivative(x, input, extra(time)); };
-    return QuadrotorState{rk4_integrate(f, t, x0, dt, substeps)};
+    auto f = [&](const StateVector& x, const Vector6d& d) { return derivative(x, input, d); };
+    return QuadrotorState{rk4_integrate(f, extra, t, x0, dt, substeps)};
   }
 
   /// Hover equilibrium at `position` with yaw `yaw`: level, at rest, rotors at hover speed.
   QuadrotorState hover_state(const Eigen::Vector3d& position, double yaw = 0.0) const;
 
  private:
+  static void check_step(double dt, int substeps);
   Vector6d external_accelerations(const StateVector& x, const EulerTrig& trig,
                                   const PlantInput& input, const Vector6d& extra) const;
 

@@ -42,8 +42,11 @@ def _hover(args: argparse.Namespace) -> dict:
         gusty = plant.simulate(start, controls, dt, substeps=1, wind_velocity=air,
                                disturbance=disturbance)
         offset = gusty["state"][-1, :3] - start.position
+        turbulence = wind.turbulence
         report.update({
             "gust": args.gust,
+            "gust_correlation_time_s": list(map(float, turbulence.scale_lengths
+                                                / turbulence.advection_speed)),
             "gust_sigma_m_s": list(map(float, dryden.sigma())),
             "gust_air_velocity_std_m_s": list(map(float, air.std(axis=0))),
             "disturbed_final_offset_m": list(map(float, offset)),
@@ -65,7 +68,10 @@ def _print_hover(r: dict) -> None:
         s = ", ".join(f"{v:.2f}" for v in r["gust_sigma_m_s"])
         m = ", ".join(f"{v:.2f}" for v in r["gust_air_velocity_std_m_s"])
         o = ", ".join(f"{v:+.2f}" for v in r["disturbed_final_offset_m"])
-        print(f"  {r['gust']} Dryden gusts (sigma u,v,w = {s} m/s; sampled std {m} m/s) + eq 8.1:")
+        tau = ", ".join(f"{v:.1f}" for v in r["gust_correlation_time_s"])
+        print(f"  {r['gust']} Dryden gusts + eq 8.1: sigma u, v, w = {s} m/s, sampled std {m} m/s")
+        print(f"    (correlation times L/V = {tau} s: a record much shorter than that shows "
+              "less than sigma)")
         print(f"    final offset X, Y, Z = {o} m: without a controller the vehicle is blown away")
     a = ", ".join(f"{v:.3f}" for v in r["imu_accel_mean_at_hover_m_s2"])
     print(f"  IMU at hover: mean specific force (body x, y, z) = {a} m/s^2 (+g on body z)")

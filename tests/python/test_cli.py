@@ -1,0 +1,45 @@
+"""The command line: the hover demo runs, reports physics that can be checked,
+and bad arguments exit non-zero with a message rather than a traceback."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from quadrobust.cli import main
+
+
+def test_hover_json_reports_equilibrium_and_gust_statistics(capsys):
+    assert main(["hover", "--duration", "2", "--json", "--gust", "moderate", "--seed", "3"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["steps"] == 2000
+    assert report["calm_max_drift_m"] < 1e-9          # hover is an equilibrium
+    assert report["imu_accel_mean_at_hover_m_s2"][2] == pytest.approx(9.8, abs=0.01)
+    assert len(report["disturbed_final_offset_m"]) == 3
+    # with no controller, gusts plus eq 8.1 move the vehicle measurably
+    assert max(abs(v) for v in report["disturbed_final_offset_m"]) > 1e-3
+
+
+def test_hover_text_output(capsys):
+    assert main(["hover", "--duration", "0.5", "--gust", "none"]) == 0
+    out = capsys.readouterr().out
+    assert "open-loop flight" in out and "IMU at hover" in out
+
+
+def test_same_seed_same_report(capsys):
+    main(["hover", "--duration", "1", "--json", "--seed", "5"])
+    a = json.loads(capsys.readouterr().out)
+    main(["hover", "--duration", "1", "--json", "--seed", "5"])
+    b = json.loads(capsys.readouterr().out)
+    a.pop("wall_seconds"), b.pop("wall_seconds")
+    assert a == b
+
+
+@pytest.mark.parametrize("args", [["hover", "--duration", "-1"], ["hover", "--gust", "hurricane"],
+                                  ["fly"], ["hover", "--altitude", "1.0"]])
+def test_bad_arguments_exit_nonzero_without_traceback(args):
+    done = subprocess.run([sys.executable, "-m", "quadrobust", *args], capture_output=True, text=True)
+    assert done.returncode != 0
+    assert "Traceback" not in done.stderr
+    assert "error" in done.stderr

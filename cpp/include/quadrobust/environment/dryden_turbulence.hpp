@@ -35,15 +35,13 @@
 // stationary distribution, so there is no warm-up transient.
 
 #include <Eigen/Core>
-
-#include "quadrobust/common/eigen_types.hpp"
 #include <cstdint>
 
+#include "quadrobust/common/eigen_types.hpp"
 #include "quadrobust/common/gaussian_source.hpp"
 
 namespace quadrobust {
 
-/// (n, 3) row-major series, one row per sample: [u, v, w] or [x, y, z].
 
 /// Intensity, altitude and speeds of the MIL-F-8785C low-altitude Dryden model.
 struct DrydenParams {

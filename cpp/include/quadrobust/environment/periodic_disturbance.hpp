@@ -19,14 +19,13 @@
 //   eq 8.2: D_{phi,theta,psi} = sum_{j=1..5} 2 sin(2 pi 15 j t)    [rad/s^2], w0 = 30 pi rad/s
 
 #include <Eigen/Core>
-
-#include "quadrobust/common/eigen_types.hpp"
 #include <cstddef>
 #include <vector>
 
+#include "quadrobust/common/eigen_types.hpp"
+
 namespace quadrobust {
 
-/// (n, 6) row-major series, one row per sample of D.
 
 /// sum_{j=1..N} a_j sin(j w0 t + phi_j).
 struct HarmonicSeries {

@@ -10,9 +10,9 @@
 // mean wind speed |(mean_x, mean_y)| (see dryden_turbulence.hpp for the floor).
 
 #include <Eigen/Core>
+#include <cstdint>
 
 #include "quadrobust/common/eigen_types.hpp"
-#include <cstdint>
 
 #include "quadrobust/environment/dryden_turbulence.hpp"
 

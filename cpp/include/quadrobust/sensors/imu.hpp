@@ -55,8 +55,8 @@
 #include <Eigen/Core>
 #include <cstdint>
 
+#include "quadrobust/common/eigen_types.hpp"
 #include "quadrobust/common/gaussian_source.hpp"
-#include "quadrobust/model/open_loop.hpp"
 #include "quadrobust/model/quadrotor_state.hpp"
 
 namespace quadrobust {

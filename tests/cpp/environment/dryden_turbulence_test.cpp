@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "expect_invalid.hpp"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -19,16 +21,6 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 using Matrix5d = DrydenStateSpace::Matrix5d;
 
-// Expects `stmt` to throw std::invalid_argument whose message contains `needle`.
-#define EXPECT_INVALID(stmt, needle)                                               \
-  do {                                                                             \
-    try {                                                                          \
-      stmt;                                                                        \
-      ADD_FAILURE() << "no exception from " #stmt;                                 \
-    } catch (const std::invalid_argument& e) {                                     \
-      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what(); \
-    }                                                                              \
-  } while (0)
 
 // Low altitude and a 10 m/s mean wind keep the correlation times short:
 // L_u = 23.05 m, L_w = 3.048 m, so T_u = L_u/V = 2.3 s and T_w = 0.30 s.

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "expect_invalid.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -19,15 +21,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-#define EXPECT_INVALID(stmt, needle)                                               \
-  do {                                                                             \
-    try {                                                                          \
-      stmt;                                                                        \
-      ADD_FAILURE() << "no exception from " #stmt;                                 \
-    } catch (const std::invalid_argument& e) {                                     \
-      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what(); \
-    }                                                                              \
-  } while (0)
 
 // Direct sum with one sin/cos per harmonic at the phase theta = w0 t (the same double
 // the recurrence starts from). j theta is formed exactly as hi + lo (fma), so the

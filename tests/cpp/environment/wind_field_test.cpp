@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include "expect_invalid.hpp"
+
 #include <Eigen/LU>
 #include <cmath>
 #include <stdexcept>
@@ -11,15 +13,6 @@
 namespace quadrobust {
 namespace {
 
-#define EXPECT_INVALID(stmt, needle)                                               \
-  do {                                                                             \
-    try {                                                                          \
-      stmt;                                                                        \
-      ADD_FAILURE() << "no exception from " #stmt;                                 \
-    } catch (const std::invalid_argument& e) {                                     \
-      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what(); \
-    }                                                                              \
-  } while (0)
 
 TEST(WindField, WithoutTurbulenceTheAirVelocityIsTheMean) {
   WindParams p;

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "expect_invalid.hpp"
+
 #include <Eigen/Geometry>
 
 #include <cmath>
@@ -24,6 +26,8 @@
 
 namespace quadrobust {
 namespace {
+
+using quadrobust::testing::expect_invalid;
 
 constexpr double kPi = 3.141592653589793238462643383;
 constexpr double kSigmas = 4.0;  // tolerance in standard errors for mean/std checks
@@ -453,16 +457,6 @@ TEST_F(ImuTest, SeriesRejectsMismatchedRows) {
 
 // ---- validation ------------------------------------------------------------
 
-template <typename F>
-void expect_invalid(F&& f, const std::string& needle) {
-  try {
-    f();
-    ADD_FAILURE() << "no std::invalid_argument; expected a message containing '" << needle << "'";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos)
-        << "message '" << e.what() << "' lacks '" << needle << "'";
-  }
-}
 
 TEST(ImuParamsTest, DefaultsAreValidAndMatchThePlant) {
   EXPECT_NO_THROW(ImuParams{}.validate());

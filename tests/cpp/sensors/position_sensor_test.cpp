@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "expect_invalid.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -13,6 +15,8 @@
 
 namespace quadrobust {
 namespace {
+
+using quadrobust::testing::expect_invalid;
 
 constexpr double kSigmas = 4.0;
 constexpr Eigen::Index kSamples = 20000;
@@ -30,16 +34,6 @@ QuadrotorState at(const Eigen::Vector3d& position) {
   return s;
 }
 
-template <typename F>
-void expect_invalid(F&& f, const std::string& needle) {
-  try {
-    f();
-    ADD_FAILURE() << "no std::invalid_argument; expected a message containing '" << needle << "'";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos)
-        << "message '" << e.what() << "' lacks '" << needle << "'";
-  }
-}
 
 TEST(PositionSensorTest, MeanIsPositionPlusBiasAndStdIsNoiseStd) {
   PositionSensorParams p;

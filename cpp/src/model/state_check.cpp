@@ -1,6 +1,7 @@
 #include "quadrobust/model/state_check.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 #include "quadrobust/common/validation.hpp"
 
@@ -17,7 +18,9 @@ std::string state_problem(const QuadrotorState& state) {
     }
   }
   if (std::abs(state.x(7)) > kPitchSingularityLimit) {
-    return "pitch " + format_value(state.x(7)) +
+    char pitch[32];
+    std::snprintf(pitch, sizeof pitch, "%.4f", state.x(7));
+    return std::string("pitch ") + pitch +
            " rad reached the ZYX Euler-angle singularity (|pitch| > 1.56 rad)";
   }
   return {};

@@ -6,12 +6,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "quadrobust/common/validation.hpp"
+
 namespace quadrobust {
 
 class DivergenceError : public std::runtime_error {
  public:
   DivergenceError(double time, long step, const std::string& reason)
-      : std::runtime_error("simulation diverged at t = " + std::to_string(time) + " s (step " +
+      : std::runtime_error("simulation diverged at t = " + format_value(time) + " s (step " +
                            std::to_string(step) + "): " + reason),
         time_(time), step_(step), reason_(reason) {}
   double time() const { return time_; }

@@ -10,13 +10,19 @@ void define_common(py::module_& m);
 void define_model(py::module_& m);
 void define_environment(py::module_& m);
 void define_sensors(py::module_& m);
+void define_filters(py::module_& m);
+void define_control(py::module_& m);
+void define_sim(py::module_& m);
 }  // namespace quadrobust::bindings
 
 PYBIND11_MODULE(_core, m) {
-  m.doc() = "quadrobust C++ core: quadrotor plant, disturbances and sensors (SI units, Z up).";
+  m.doc() = "quadrobust C++ core: quadrotor plant, disturbances, sensors, Q filters, observers, controllers and the closed-loop simulator (SI units, Z up).";
   using namespace quadrobust::bindings;
   define_common(m);
   define_model(m);
   define_environment(m);
   define_sensors(m);
+  define_filters(m);
+  define_control(m);
+  define_sim(m);
 }

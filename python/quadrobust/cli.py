@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 
 import numpy as np
 
 from . import _core as qr
+from ._core import simulate as _core_simulate
 
 
 def _hover(args: argparse.Namespace) -> dict:
@@ -78,6 +80,47 @@ def _print_hover(r: dict) -> None:
     print(f"  wall time {r['wall_seconds']:.3f} s")
 
 
+def _run(args: argparse.Namespace) -> dict:
+    from . import experiments
+
+    scenario = experiments.configure(experiments.preset(args.preset), args.dob,
+                                     n_bandpass=args.n_bandpass, bandwidth=args.bandwidth,
+                                     order=args.order, cutoff=args.cutoff)
+    scenario.seed = args.seed
+    if args.duration is not None:
+        scenario.duration = args.duration
+    scenario.validate()
+    report = experiments.run(scenario, window_start=min(5.0, 0.25 * scenario.duration))
+    report.update(preset=args.preset, dob=args.dob, seed=args.seed)
+    return report
+
+
+def _print_run(r: dict) -> None:
+    print(f"quadrobust run {r['preset']} --dob {r['dob']} (seed {r['seed']}): {r['steps']} steps "
+          f"in {r['wall_seconds']:.3f} s, status: {r['status']}")
+    print("          " + "".join(f"{k:>9}" for k in ("x m", "y m", "z m", "phi deg", "theta deg",
+                                                      "psi deg")))
+    for stat in ("rms", "max"):
+        print(f"  {stat.upper():>6}  " + "".join(f"{r[stat][k]:9.4f}" for k in
+                                                 ("x", "y", "z", "phi", "theta", "psi")))
+    print(f"  X-Y area while hovering: hull {r['xy_hull_area']:.4f} m^2, "
+          f"95 % ellipse {r['xy_ellipse_area']:.4f} m^2")
+
+
+def _bench(args: argparse.Namespace) -> dict:
+    from . import experiments
+
+    scenario = experiments.configure(experiments.preset("hover"), "thesis", n_bandpass=5)
+    scenario.duration = args.duration
+    best = math.inf
+    for _ in range(args.repeat):
+        log = _core_simulate(scenario)
+        best = min(best, log.wall_seconds)
+    steps = int(log.steps)
+    return {"preset": "hover", "dob": "thesis N=5", "steps": steps, "best_wall_seconds": best,
+            "steps_per_second": steps / best, "repeat": args.repeat}
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="quadrobust", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -91,6 +134,23 @@ def build_parser() -> argparse.ArgumentParser:
                        help="mean wind along world X [m/s] (default 3)")
     hover.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
     hover.add_argument("--json", action="store_true", help="print one JSON object")
+
+    run = sub.add_parser("run", help="one closed-loop run of a thesis preset; prints the metrics")
+    run.add_argument("preset", choices=["hover", "helix"])
+    run.add_argument("--dob", choices=["none", "classical", "binomial", "thesis", "notch", "oracle"],
+                     default="thesis", help="disturbance observer variant (default thesis)")
+    run.add_argument("--n-bandpass", type=int, help="band-pass count N (thesis, notch)")
+    run.add_argument("--bandwidth", type=float, help="band-pass bandwidth 2 sigma [rad/s]")
+    run.add_argument("--order", type=int, help="binomial order k")
+    run.add_argument("--cutoff", type=float, help="position DOB low-pass cut-off g [rad/s]")
+    run.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    run.add_argument("--duration", type=float, help="run length [s] (default: the preset's 20 s)")
+    run.add_argument("--json", action="store_true", help="print one JSON object")
+
+    bench = sub.add_parser("bench", help="closed-loop steps per second of the hover preset (N = 5)")
+    bench.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run")
+    bench.add_argument("--repeat", type=int, default=5, help="runs; the best is reported")
+    bench.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
 
@@ -103,6 +163,19 @@ def main(argv: list[str] | None = None) -> int:
                 parser.error("--duration and --dt must be > 0 with duration >= dt")
             report = _hover(args)
             print(json.dumps(report)) if args.json else _print_hover(report)
+        elif args.command == "run":
+            report = _run(args)
+            print(json.dumps(report)) if args.json else _print_run(report)
+        elif args.command == "bench":
+            if args.repeat < 1 or not args.duration > 0:
+                parser.error("--repeat must be >= 1 and --duration > 0")
+            report = _bench(args)
+            if args.json:
+                print(json.dumps(report))
+            else:
+                print(f"quadrobust bench: hover preset, thesis DOB N = 5, {report['steps']} steps: "
+                      f"{report['steps_per_second']:,.0f} closed-loop steps/s "
+                      f"(best of {report['repeat']}, one thread)")
     except (ValueError, qr.DivergenceError) as err:
         print(f"quadrobust: error: {err}", file=sys.stderr)
         return 2

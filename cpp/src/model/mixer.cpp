@@ -1,5 +1,6 @@
 #include "quadrobust/model/mixer.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace quadrobust {
@@ -36,6 +37,49 @@ MixerOutput Mixer::allocate(const Eigen::Vector4d& controls) const {
       w2(i) = w2_max_;
       out.clipped(i) = 1;
     }
+    out.rotor_speeds(i) = std::sqrt(w2(i));
+  }
+  out.realised_controls = a_ * w2;
+  return out;
+}
+
+namespace {
+
+/// Largest f in [0, 1] with lo <= base_i + f * delta_i <= hi for every rotor
+/// (base already within [lo, hi]).
+double largest_fitting_fraction(const Eigen::Vector4d& base, const Eigen::Vector4d& delta, double lo,
+                                double hi) {
+  double f = 1.0;
+  for (int i = 0; i < 4; ++i) {
+    if (delta(i) > 0.0) {
+      f = std::min(f, (hi - base(i)) / delta(i));
+    } else if (delta(i) < 0.0) {
+      f = std::min(f, (lo - base(i)) / delta(i));
+    }
+  }
+  return std::max(0.0, f);
+}
+
+}  // namespace
+
+MixerOutput Mixer::allocate_prioritized(const Eigen::Vector4d& controls) const {
+  MixerOutput out;
+  const double thrust_share = std::clamp(controls(0) * inv_4b_, w2_min_, w2_max_);
+  const Eigen::Vector4d base = Eigen::Vector4d::Constant(thrust_share);
+  const double roll = controls(1) * inv_2lb_, pitch = controls(2) * inv_2lb_,
+               yaw = controls(3) * inv_4d_;
+  const Eigen::Vector4d roll_pitch(-pitch, -roll, pitch, roll);
+  const Eigen::Vector4d yaw_part(-yaw, yaw, -yaw, yaw);
+  const double f_rp = largest_fitting_fraction(base, roll_pitch, w2_min_, w2_max_);
+  const Eigen::Vector4d with_rp = base + f_rp * roll_pitch;
+  const double f_yaw = largest_fitting_fraction(with_rp, yaw_part, w2_min_, w2_max_);
+  Eigen::Vector4d w2 = with_rp + f_yaw * yaw_part;
+  const bool scaled = f_rp < 1.0 || f_yaw < 1.0 || thrust_share != controls(0) * inv_4b_;
+  constexpr double kAtLimit = 1e-9;
+  for (int i = 0; i < 4; ++i) {
+    w2(i) = std::clamp(w2(i), w2_min_, w2_max_);  // rounding only
+    if (scaled && w2(i) <= w2_min_ + kAtLimit * w2_max_) out.clipped(i) = -1;
+    if (scaled && w2(i) >= w2_max_ * (1.0 - kAtLimit)) out.clipped(i) = 1;
     out.rotor_speeds(i) = std::sqrt(w2(i));
   }
   out.realised_controls = a_ * w2;

@@ -69,3 +69,54 @@ TEST(Mixer, SaturationIsReportedPerRotor) {
 
 }  // namespace
 }  // namespace quadrobust
+
+namespace quadrobust {
+namespace {
+
+TEST(MixerPrioritized, FeasibleCommandIsRealisedExactly) {
+  QuadrotorParams p;
+  Mixer mixer(p);
+  const Eigen::Vector4d u(p.hover_thrust(), 0.3, -0.2, 0.05);
+  const MixerOutput out = mixer.allocate_prioritized(u);
+  EXPECT_FALSE(out.saturated());
+  EXPECT_LT((out.realised_controls - u).norm(), 1e-12);
+}
+
+TEST(MixerPrioritized, KeepsThrustAndRollPitchDirectionAndGivesUpYawFirst) {
+  QuadrotorParams p;
+  Mixer mixer(p);
+  // Roll/pitch within reach at hover thrust, yaw far beyond it.
+  const Eigen::Vector4d u(p.hover_thrust(), 0.5, 0.4, 3.0);
+  const MixerOutput out = mixer.allocate_prioritized(u);
+  EXPECT_NEAR(out.realised_controls(0), u(0), 1e-9);
+  EXPECT_NEAR(out.realised_controls(1), u(1), 1e-9);
+  EXPECT_NEAR(out.realised_controls(2), u(2), 1e-9);
+  EXPECT_GT(out.realised_controls(3), 0.0);
+  EXPECT_LT(out.realised_controls(3), u(3));
+  EXPECT_TRUE(out.saturated());
+  // Roll/pitch far beyond reach: scaled together (direction kept), thrust kept.
+  const Eigen::Vector4d big(p.hover_thrust(), 6.0, -3.0, 0.0);
+  const MixerOutput o2 = mixer.allocate_prioritized(big);
+  EXPECT_NEAR(o2.realised_controls(0), big(0), 1e-9);
+  EXPECT_NEAR(o2.realised_controls(1) / o2.realised_controls(2), -2.0, 1e-9);
+  EXPECT_LT(std::abs(o2.realised_controls(1)), 6.0);
+  // The per-rotor clip of allocate() changes the thrust for the same command.
+  EXPECT_GT(std::abs(mixer.allocate(big).realised_controls(0) - big(0)), 0.1);
+}
+
+TEST(MixerPrioritized, NeverLeavesTheRotorLimits) {
+  QuadrotorParams p;
+  Mixer mixer(p);
+  for (double u1 : {0.0, 5.0, 11.0, 40.0, 80.0}) {
+    for (double t : {-5.0, -0.5, 0.0, 0.7, 5.0}) {
+      const MixerOutput out = mixer.allocate_prioritized({u1, t, -0.8 * t, 2.0 * t});
+      for (int i = 0; i < 4; ++i) {
+        EXPECT_GE(out.rotor_speeds(i), p.rotor_speed_min);
+        EXPECT_LE(out.rotor_speeds(i), p.rotor_speed_max * (1 + 1e-12));
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace quadrobust

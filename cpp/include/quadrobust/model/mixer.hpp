@@ -40,8 +40,16 @@ class Mixer {
   /// w^2 = A^-1 U, unclipped (entries may be negative for infeasible U).
   Eigen::Vector4d squared_speeds_from_controls(const Eigen::Vector4d& controls) const;
 
-  /// Rotor speeds for U with saturation; never throws for finite U.
+  /// Rotor speeds for U with saturation; never throws for finite U. Each squared speed
+  /// is clipped on its own, so a torque beyond the rotors' reach also changes the thrust.
   MixerOutput allocate(const Eigen::Vector4d& controls) const;
+
+  /// Rotor speeds for U with prioritised desaturation, as flight controllers do it:
+  /// the thrust is kept (clipped only if four equal rotors cannot give it), then the
+  /// roll/pitch torques are scaled down together until every rotor fits, then the yaw
+  /// torque in what room is left. A torque demand beyond the rotors' reach therefore
+  /// never hijacks the thrust. `clipped` flags the rotors at a limit when scaling acted.
+  MixerOutput allocate_prioritized(const Eigen::Vector4d& controls) const;
 
  private:
   Eigen::Matrix4d a_;

@@ -1,0 +1,193 @@
+#pragma once
+// Q filters of the disturbance observer (thesis ch. 4, eq 4.5-4.6) and two
+// alternatives, realised in parallel (partial-fraction / modal) form and
+// discretised once for the control period dt.
+//
+// Kinds (s = j omega; g = cutoff, w0 = fundamental, N = n_bandpass,
+// sigma = bandwidth / 2, k = order):
+//
+//   thesis    Q = g/(s+g) + sum_{i=1..N} [ a_i/(s+a_i) - b_i/(s+b_i) ],
+//             a_i = i w0 + sigma,  b_i = i w0 - sigma   (eq 4.5 and 4.6)
+//     Eq 4.6 as printed, sum_i g_{i+1}/(s+g_{i+1}) - g_i/(s+g_i), telescopes to the
+//     single band-pass g_{N+1}/(s+g_{N+1}) - g_1/(s+g_1). The text (band-passes
+//     centred at the harmonics of the disturbance, Fig 4.2-4.3) and Table 8.5's
+//     "2 sigma" bandwidth mean a bank: band i is the difference of two first-order
+//     low-passes with corners i w0 + sigma and i w0 - sigma. That is what we build.
+//     Every band is zero at DC, so Q(0) = 1 for any N.
+//     A band whose lower corner i w0 - sigma is not > 0 is rejected, unless
+//     lower_corner_floor > 0: then every lower corner is max(i w0 - sigma, floor).
+//     Table 8.5 (2 sigma = 30 rad/s) with eq 8.1's w0 = 15 rad/s puts band 1's lower
+//     corner at exactly 0 (a pure integrator pole), so reproducing it needs a floor.
+//     Coincident corners (e.g. 2 sigma = 30, w0 = 15: a_1 = b_3 = 30) cancel exactly
+//     in the sum; the realisation merges equal poles (summing residues) and drops
+//     modes whose residues cancel, so order() can be below 2N + 1.
+//     Note: a difference of two first-order low-passes is a broad, low-gain band.
+//     With g = 10 rad/s, w0 = 15 rad/s, N = 5 (design_summary()): 2 sigma = 20 leaves
+//     |1 - Q| = 0.40, 0.47, 0.56 at harmonics 1..3 (classical DOB: 0.83, 0.95, 0.98)
+//     and peaks at |Q| = 1.38; 2 sigma = 30 with a 1 rad/s floor leaves 0.78, 0.84,
+//     0.88, peaks at |Q| = 1.87 and has |1 - Q| = 0.66 at 1 rad/s (the floored band
+//     reaches down to the floor). This Q rejects periodic disturbances only partly.
+//
+//   notch     1 - Q = [s/(s+g)] prod_{i=1..N} (s^2 + w_i^2)/(s^2 + 2 zeta_i w_i s + w_i^2),
+//             w_i = i w0, zeta_i = sigma / w_i   (our addition, not in the thesis)
+//     The sensitivity 1 - Q is exactly zero at every harmonic (infinite rejection of
+//     a periodic disturbance with known fundamental), Q(0) = 1, Q strictly proper;
+//     every notch has the same -3 dB width 2 sigma = bandwidth. Requires
+//     sigma < w0 so every pole pair is complex (underdamped).
+//
+//   binomial  1 - Q = (s/(s+g))^k   (k = 1: the classical DOB Q = g/(s+g)).
+//     n_bandpass, bandwidth and lower_corner_floor are ignored.
+//
+// Realisation. Q is strictly proper with simple poles except for the binomial's
+// k-fold pole, so Q = sum of real modes r/(s-p) + complex-pair modes
+// r/(s-p) + conj(r)/(s-conj(p)) + (binomial) one chain
+// x_1' = -g x_1 + g u, x_m' = -g x_m + g x_{m-1}, y = sum_m c_m x_m.
+// The derivative filter s Q(s) (velocity-based DOB) is proper: per mode
+// s r/(s-p) = r + r p/(s-p); for the chain s C(sI-A)^-1 B = CB + CA(sI-A)^-1 B.
+//
+// Discretisation: first-order hold (triangle-hold / ramp-invariant equivalent),
+// block by block. The discrete output y_k is exactly the sample at t_k of the
+// continuous filter driven by the piecewise-linear interpolation of the input
+// samples. A hold equivalent is linear in the transfer function, so discretising
+// the parallel blocks one by one is exactly the hold equivalent of the whole Q
+// (a cascade discretised section by section would not be). Why FOH rather than the
+// pre-warped Tustin (bilinear) transform:
+//   - it is exact for constant and ramp inputs: Q_d(1) = Q(0) = 1 and the derivative
+//     filter returns the exact slope of a ramp. Tustin pre-warped per mode scales
+//     each mode's low-frequency derivative gain by (|p|dt/2)/tan(|p|dt/2): the
+//     attitude thesis design (w0 = 2 pi 15, N = 5) then under-reads a constant
+//     acceleration by 0.7 %;
+//   - its error does not depend on the design: near DC the discrete response is
+//     Q(j omega) sinc^2(omega dt/2) plus aliases (negligible for a strictly proper
+//     Q), i.e. a relative gain error of about (omega dt)^2/12 (0.8 % at a tenth of
+//     Nyquist), with no pre-warp frequency to choose. Over the test presets (dt =
+//     1 ms, omega below a tenth of Nyquist) the worst error is 0.68 % (Q) and 0.78 %
+//     (s Q) against 0.85 % and 0.99 % for Tustin pre-warped at each mode's |p|
+//     (same presets, evaluated with a prototype of the Tustin realisation).
+// The price: the discrete notch is not exactly zero at the harmonics; |1 - Q_d| at
+// harmonic omega_i is about (omega_i dt)^2/12 (2e-5 at 15 rad/s, 0.7e-3 at 15 Hz,
+// 1.8e-2 at 75 Hz with dt = 1 ms; pre-warped Tustin gives 1e-4..1e-2 there).
+// Q_d has a direct feedthrough (about dt/2 times the sum of the residues, as with
+// Tustin): an observer that feeds its own output back within the same step must
+// break that algebraic loop (e.g. use the previous sample).
+//
+// update() costs two multiply-adds per real mode and a complex multiply-add per
+// pair (the chain adds k(k+1)/2 multiply-adds); no allocation, no dense matrices.
+
+#include <Eigen/Core>
+#include <complex>
+#include <string_view>
+#include <vector>
+
+namespace quadrobust {
+
+/// Which Q filter (see the file comment for the formulas).
+enum class QFilterKind { thesis, notch, binomial };
+
+/// "thesis", "notch" or "binomial".
+std::string_view to_string(QFilterKind kind);
+/// Inverse of to_string; throws std::invalid_argument naming QFilterParams.kind.
+QFilterKind q_filter_kind_from_string(std::string_view name);
+
+/// Design of a Q filter. Defaults: the classical DOB g/(s+g) with g = 10 rad/s
+/// (our choice; the thesis gives no cut-off), w0 = 15 rad/s (eq 8.1) and
+/// 2 sigma = 20 rad/s (Table 8.5) ready for n_bandpass > 0.
+struct QFilterParams {
+  QFilterKind kind = QFilterKind::thesis;  ///< thesis | notch | binomial
+  double cutoff = 10.0;        ///< g [rad/s] > 0: low-pass cut-off (binomial corner)
+  double fundamental = 15.0;   ///< w0 [rad/s] > 0: fundamental of the periodic disturbance
+  int n_bandpass = 0;          ///< N >= 0: band-passes / notches at i w0, i = 1..N (0 = classical DOB)
+  double bandwidth = 20.0;     ///< 2 sigma [rad/s] > 0: width of each band / notch (used when N > 0)
+  int order = 1;               ///< k >= 1: binomial order (binomial only)
+  double lower_corner_floor = 0.0;  ///< [rad/s] >= 0: thesis only; 0 = reject bands with i w0 - sigma <= 0
+
+  /// sigma = bandwidth / 2 [rad/s].
+  double sigma() const { return 0.5 * bandwidth; }
+
+  /// Throws std::invalid_argument naming the first field out of range or the
+  /// first violated rule of the kind (thesis: lower corners > 0 or a floor, floor
+  /// below band 1's upper corner; notch: sigma < w0). Fields a kind ignores are
+  /// still checked against their own domain.
+  void validate() const;
+  /// validate() plus the sampling rules for period dt [s] > 0: cutoff below the
+  /// Nyquist frequency pi/dt and, for thesis/notch with N > 0, N w0 + sigma below it.
+  void validate_sampling(double dt) const;
+};
+
+/// Analytic Q(j omega) from the defining formula of params.kind (omega [rad/s]).
+std::complex<double> q_filter_response(const QFilterParams& params, double omega);
+/// 1 - Q(j omega), analytic (for notch/binomial evaluated from the product form,
+/// so it is exactly 0 at a notch).
+std::complex<double> q_filter_sensitivity(const QFilterParams& params, double omega);
+
+/// Q (or s Q) as a discrete filter for the control period dt.
+class QFilter {
+ public:
+  /// Validates params (validate_sampling(dt)) and discretises once. With
+  /// derivative = true the filter realises s Q(s) (output in [input unit]/s).
+  QFilter(const QFilterParams& params, double dt, bool derivative = false);
+
+  /// One sample: returns the output for input u and advances the state.
+  /// Allocation-free.
+  double update(double u);
+  /// update() over a whole signal (continuing from the current state).
+  Eigen::VectorXd filter(const Eigen::Ref<const Eigen::VectorXd>& u);
+  /// Steady state for the constant input u0: the next output is Q(0) u0 = u0
+  /// (0 for the derivative filter).
+  void reset(double u0 = 0.0);
+
+  /// Analytic continuous response (defining formula, times j omega if derivative).
+  std::complex<double> response(double omega) const;
+  Eigen::VectorXcd response(const Eigen::Ref<const Eigen::VectorXd>& omega) const;
+  /// Response of the discrete filter at z = exp(j omega dt).
+  std::complex<double> discrete_response(double omega) const;
+  Eigen::VectorXcd discrete_response(const Eigen::Ref<const Eigen::VectorXd>& omega) const;
+  /// Continuous response of the modal realisation (what is discretised); equals
+  /// response() to rounding. For checking the partial fractions.
+  std::complex<double> realised_response(double omega) const;
+  Eigen::VectorXcd realised_response(const Eigen::Ref<const Eigen::VectorXd>& omega) const;
+  /// Thesis kind only: term `band` of eq 4.5 at j omega, analytic (band 0 = the
+  /// low-pass g/(s+g), band i = 1..N the band-pass i), not multiplied by j omega.
+  std::complex<double> band_response(int band, double omega) const;
+
+  /// Continuous poles of the realisation [rad/s] (order() entries).
+  Eigen::VectorXcd poles() const;
+  /// Discrete poles exp(p dt) (order() entries).
+  Eigen::VectorXcd discrete_poles() const;
+
+  const QFilterParams& params() const { return params_; }
+  double dt() const { return dt_; }  ///< [s]
+  /// Number of states.
+  int order() const;
+  bool is_derivative() const { return derivative_; }
+
+ private:
+  struct Continuous;
+  void build(const Continuous& c);
+
+  QFilterParams params_;
+  double dt_;
+  bool derivative_;
+
+  // Continuous realisation: sum of r/(s-p) (real), pairs r/(s-p) + c.c. (p in the
+  // upper half plane), chain, and direct feedthrough (derivative only).
+  std::vector<double> real_pole_, real_residue_;
+  std::vector<std::complex<double>> pair_pole_, pair_residue_;
+  int chain_order_ = 0;
+  double chain_rate_ = 0.0;            // g of the chain (pole -g)
+  std::vector<double> chain_output_;   // c_m on x_m = (g/(s+g))^m u
+  double direct_ = 0.0;
+
+  // Discrete realisation (structure of arrays, sized once).
+  // Real mode i: x_i <- lam_i x_i + in_i u, contributes x_i.
+  // Pair k: x_k <- lam_k x_k + in_k u (complex), contributes Re(x_k).
+  // Chain: xi <- Phi xi + beta u with Phi lower-triangular Toeplitz (phi_0..phi_{k-1}),
+  // contributes sum_m c_m xi_m.
+  double feedthrough_ = 0.0;
+  std::vector<double> real_lam_, real_in_, real_x_, real_ss_;
+  std::vector<double> pair_lam_re_, pair_lam_im_, pair_in_re_, pair_in_im_;
+  std::vector<double> pair_x_re_, pair_x_im_, pair_ss_re_, pair_ss_im_;
+  std::vector<double> chain_phi_, chain_in_, chain_x_, chain_ss_;
+};
+
+}  // namespace quadrobust

@@ -1,0 +1,79 @@
+#pragma once
+// Everything one closed-loop run needs: plant and nominal model, disturbances,
+// sensors, estimator, controllers, observers, reference, duration and seed.
+//
+// The presets hover() and helix() are the thesis's section 8.2 experiments:
+// Dryden gusts + eq 8.1 on position + eq 8.2 on attitude + sensor noise and
+// biases + 15 % mass error. Every number the thesis does not give is chosen in
+// scenario.cpp, once, and is the same for every DOB variant (README "Scenario
+// presets" lists them).
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+
+#include "quadrobust/control/position_controller.hpp"
+#include "quadrobust/control/reference_angle_filter.hpp"
+#include "quadrobust/control/sliding_mode_attitude.hpp"
+#include "quadrobust/environment/periodic_disturbance.hpp"
+#include "quadrobust/environment/wind_field.hpp"
+#include "quadrobust/estimation/pass_through_estimator.hpp"
+#include "quadrobust/filters/q_filter.hpp"
+#include "quadrobust/model/quadrotor_params.hpp"
+#include "quadrobust/sensors/imu.hpp"
+#include "quadrobust/sensors/position_sensor.hpp"
+#include "quadrobust/sim/reference_trajectory.hpp"
+
+namespace quadrobust {
+
+/// What feeds the "-D_hat" term of a control law.
+enum class DobMode {
+  none,      ///< no disturbance compensation
+  observer,  ///< the disturbance observer with Q filter `q`
+  oracle,    ///< the exact lumped disturbance from the true state (the best any observer could do)
+};
+
+struct DobSettings {
+  DobMode mode = DobMode::observer;
+  QFilterParams q{};
+};
+
+struct Scenario {
+  QuadrotorParams nominal{};             ///< the model the controllers and observers believe
+  ParameterError parameter_error{};      ///< plant = parameter_error.apply(nominal)
+  WindParams wind{};                     ///< mean wind + Dryden gusts
+  PeriodicDisturbance periodic{};        ///< D(t) added at the RK4 stage times
+  ImuParams imu{};
+  PositionSensorParams position_sensor{};
+  PassThroughEstimatorParams estimator{};
+  PositionControllerParams position_control{};
+  ReferenceAngleFilterParams reference_filter{};
+  SlidingModeParams attitude_control{};
+  DobSettings position_dob{};            ///< acceleration-based DOB (eq 7.9-7.11)
+  DobSettings attitude_dob{};            ///< velocity-based DOB (eq 7.24-7.26)
+  ReferenceParams reference{};
+  double duration = 20.0;                ///< [s] > 0
+  double dt = 1e-3;                      ///< control period [s] > 0
+  int substeps = 1;                      ///< RK4 steps per control period, >= 1
+  std::uint64_t seed = 1;                ///< one seed; every component derives its own stream
+  double max_position_error = 50.0;      ///< [m] a larger |p - p_ref| ends the run as diverged
+  double max_tilt = 1.4;                 ///< [rad] a larger |roll| or |pitch| ends the run as diverged
+
+  /// Throws std::invalid_argument naming the first bad field (nested: "Scenario.dt",
+  /// or the component's own message, e.g. "QFilterParams.bandwidth (-3) must ...").
+  void validate() const;
+
+  /// Number of control steps, round(duration / dt).
+  long steps() const;
+
+  /// Thesis section 8.2.1: hover under gusts, eq 8.1/8.2, noise, biases, 15 % mass error.
+  static Scenario hover();
+  /// Thesis section 8.2.2: circular helix under the same disturbances.
+  static Scenario helix();
+};
+
+/// Position-loop PID gains from a bandwidth w [rad/s]: a triple closed-loop pole at -w
+/// (kp = 3 w^2, kd = 3 w, ki = w^3). Used by the presets and the regime map.
+void set_position_bandwidth(PositionControllerParams& params, double bandwidth);
+
+}  // namespace quadrobust

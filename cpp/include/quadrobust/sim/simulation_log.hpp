@@ -1,0 +1,40 @@
+#pragma once
+// Per-step record of a closed-loop run: one row per control step k at t_k = k dt,
+// truth and estimate kept apart. Allocated once before the loop.
+
+#include <Eigen/Core>
+#include <string>
+
+#include "quadrobust/common/eigen_types.hpp"
+
+namespace quadrobust {
+
+/// Bits of SimulationLog::status.
+enum StepStatus : int {
+  kStatusOk = 0,
+  kStatusPositionSaturated = 1,  ///< thrust or tilt limit of the position controller active
+  kStatusRotorClipped = 2,       ///< the mixer clipped a rotor speed
+};
+
+struct SimulationLog {
+  Eigen::VectorXd time;                  ///< (N) [s]
+  RowMatrix<3> position, reference_position, velocity, reference_velocity;  ///< (N, 3) world
+  RowMatrix<3> euler, euler_reference;   ///< (N, 3) [rad]
+  RowMatrix<3> body_rates;               ///< (N, 3) [rad/s]
+  RowMatrix<4> controls;                 ///< (N, 4) realised U1 [N], U2..U4 [N m]
+  RowMatrix<4> rotor_speeds;             ///< (N, 4) commanded (= realised with ideal motors) [rad/s]
+  RowMatrix<6> disturbance;              ///< (N, 6) true lumped disturbance [m/s^2 x3, rad/s^2 x3]
+  RowMatrix<6> disturbance_estimate;     ///< (N, 6) what the control law fed forward
+  Eigen::VectorXi status;                ///< (N) StepStatus bits
+  long steps = 0;                        ///< steps completed (rows filled)
+  bool diverged = false;
+  double divergence_time = 0.0;          ///< [s] when it diverged
+  std::string message = "ok";            ///< why it stopped early, or "ok"
+  double wall_seconds = 0.0;             ///< time the run took
+
+  void allocate(long n);
+  /// Drops the rows past `steps` (after a divergence).
+  void truncate();
+};
+
+}  // namespace quadrobust

@@ -1,0 +1,132 @@
+#include "quadrobust/control/position_controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "quadrobust/common/validation.hpp"
+#include "quadrobust/model/rotations.hpp"
+
+namespace quadrobust {
+
+namespace {
+constexpr double kHalfPi = 1.5707963267948966;
+}  // namespace
+
+void PositionControllerParams::validate() const {
+  constexpr const char* kOwner = "PositionControllerParams";
+  require_positive(kOwner, "kp", kp);
+  require_positive(kOwner, "kd", kd);
+  require_nonnegative(kOwner, "ki", ki);
+  for (int i = 0; i < 3; ++i) {
+    // Routh-Hurwitz for s^3 + kd s^2 + kp s + ki.
+    if (!(ki(i) < kp(i) * kd(i))) {
+      throw_invalid_field(kOwner, "ki[" + std::to_string(i) + "]", ki(i),
+                          "be < kp kd (" + format_value(kp(i) * kd(i)) +
+                              ") for a stable loop (Routh)");
+    }
+  }
+  require_finite(kOwner, "yaw_reference", yaw_reference);
+  if (!std::isfinite(max_tilt) || !(max_tilt > 0.0) || !(max_tilt < kHalfPi)) {
+    throw_invalid_field(kOwner, "max_tilt", max_tilt, "be finite and within (0, pi/2)");
+  }
+  require_positive(kOwner, "nominal_mass", nominal_mass);
+  require_positive(kOwner, "gravity", gravity);
+  require_positive(kOwner, "min_vertical_acceleration", min_vertical_acceleration);
+  if (!(min_vertical_acceleration < gravity)) {
+    throw_invalid_field(kOwner, "min_vertical_acceleration", min_vertical_acceleration,
+                        "be < gravity (" + format_value(gravity) + ") so that hover is feasible");
+  }
+  require_nonnegative(kOwner, "min_thrust", min_thrust);
+  require_greater(kOwner, "max_thrust", max_thrust, min_thrust, "min_thrust");
+  const double weight = nominal_mass * gravity;
+  if (!(min_thrust < weight)) {
+    throw_invalid_field(kOwner, "min_thrust", min_thrust,
+                        "be < nominal_mass gravity (" + format_value(weight) + ")");
+  }
+  require_greater(kOwner, "max_thrust", max_thrust, weight, "nominal_mass gravity");
+}
+
+PositionController::PositionController(const PositionControllerParams& params, double dt)
+    : params_(params), dt_(dt) {
+  params_.validate();
+  require_positive("PositionController", "dt", dt);
+}
+
+PositionControlOutput PositionController::allocate(const Eigen::Vector3d& mu) const {
+  const PositionControllerParams& p = params_;
+  PositionControlOutput out;
+  out.mu_requested = mu;
+
+  const double sp = std::sin(p.yaw_reference), cp = std::cos(p.yaw_reference);
+  const double mu_z_g = mu.z() + p.gravity;
+  // NaN is not floored: a non-finite request propagates to the output, where the
+  // simulator's divergence check reports it, instead of being masked as a finite command.
+  const bool floored = mu_z_g < p.min_vertical_acceleration;
+  const double c = floored ? p.min_vertical_acceleration : mu_z_g;
+  const double n = std::sqrt(mu.x() * mu.x() + mu.y() * mu.y() + c * c);  // >= c > 0
+
+  // eq 6.13-6.14; the clamps only catch rounding once c > 0 (see header).
+  double phi = std::asin(std::clamp((sp * mu.x() - cp * mu.y()) / n, -1.0, 1.0));
+  double theta = std::asin(std::clamp((cp * mu.x() + sp * mu.y()) / (n * std::cos(phi)), -1.0, 1.0));
+  double thrust = p.nominal_mass * n;  // eq 6.12
+
+  bool tilted = false;
+  if (std::abs(phi) > p.max_tilt) {
+    phi = std::copysign(p.max_tilt, phi);
+    tilted = true;
+  }
+  if (std::abs(theta) > p.max_tilt) {
+    theta = std::copysign(p.max_tilt, theta);
+    tilted = true;
+  }
+  if (tilted) {
+    // Vertical priority: keep c, give up horizontal acceleration.
+    thrust = p.nominal_mass * c / (std::cos(theta) * std::cos(phi));
+  }
+  bool thrust_limited = false;
+  if (thrust > p.max_thrust) {
+    thrust = p.max_thrust;
+    thrust_limited = true;
+  } else if (thrust < p.min_thrust) {
+    thrust = p.min_thrust;
+    thrust_limited = true;
+  }
+
+  out.thrust = thrust;
+  out.attitude_reference = Eigen::Vector3d(phi, theta, p.yaw_reference);
+  const EulerTrig trig(out.attitude_reference);
+  out.mu_applied = trig.body_z() * (thrust / p.nominal_mass);
+  out.mu_applied.z() -= p.gravity;
+  out.saturated = floored || tilted || thrust_limited;
+  return out;
+}
+
+PositionControlOutput PositionController::update(const PositionReference& reference,
+                                                 const Eigen::Vector3d& position,
+                                                 const Eigen::Vector3d& velocity,
+                                                 const Eigen::Vector3d& disturbance_estimate) {
+  const PositionControllerParams& p = params_;
+  const Eigen::Vector3d e = reference.position - position;
+  const Eigen::Vector3d e_dot = reference.velocity - velocity;
+  const Eigen::Vector3d mu = reference.acceleration + p.kp.cwiseProduct(e) +
+                             p.kd.cwiseProduct(e_dot) + p.ki.cwiseProduct(integral_) -
+                             disturbance_estimate;
+  PositionControlOutput out = allocate(mu);
+
+  // Conditional integration (rule in the header).
+  for (int i = 0; i < 3; ++i) {
+    const double push = p.ki(i) * e(i);  // sign of the change this step makes to mu_i
+    const double tol = 1e-9 * (1.0 + std::abs(mu(i)));
+    const double gap = out.mu_applied(i) - mu(i);
+    const bool limited_above = gap < -tol;
+    const bool limited_below = gap > tol;
+    if ((limited_above && push > 0.0) || (limited_below && push < 0.0)) continue;
+    integral_(i) += dt_ * e(i);
+  }
+  return out;
+}
+
+void PositionController::reset() { integral_.setZero(); }
+
+}  // namespace quadrobust

@@ -1,0 +1,574 @@
+#include "quadrobust/filters/q_filter.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "quadrobust/common/validation.hpp"
+
+namespace quadrobust {
+
+namespace {
+
+using cd = std::complex<double>;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr const char* kOwner = "QFilterParams";
+
+/// Lower corner of band i (thesis kind): max(i w0 - sigma, floor).
+double lower_corner(const QFilterParams& p, int i) {
+  return std::max(i * p.fundamental - p.sigma(), p.lower_corner_floor);
+}
+double upper_corner(const QFilterParams& p, int i) { return i * p.fundamental + p.sigma(); }
+
+/// e^x - 1 for complex x without cancellation near 0.
+cd expm1c(cd x) {
+  const double b = x.imag();
+  const double sh = std::sin(0.5 * b);
+  const double em1 = std::expm1(x.real());
+  // e^a cos b - 1 = expm1(a) cos b + (cos b - 1), cos b - 1 = -2 sin^2(b/2).
+  return {em1 * std::cos(b) - 2.0 * sh * sh, (em1 + 1.0) * std::sin(b)};
+}
+
+/// E1(x) = (e^x - 1)/x and E2(x) = (e^x - 1 - x)/x^2, accurate for every x.
+void phi_functions(cd x, cd& e1, cd& e2) {
+  if (std::abs(x) < 0.25) {
+    // Taylor series: E1 = sum x^j/(j+1)!, E2 = sum x^j/(j+2)!; 18 terms reach
+    // 0.25^18/20! ~ 1e-29 relative.
+    cd term1 = 1.0;  // x^j/(j+1)!
+    cd term2 = 0.5;  // x^j/(j+2)!
+    e1 = 0.0;
+    e2 = 0.0;
+    for (int j = 0; j < 18; ++j) {
+      e1 += term1;
+      e2 += term2;
+      term1 *= x / static_cast<double>(j + 2);
+      term2 *= x / static_cast<double>(j + 3);
+    }
+    return;
+  }
+  const cd em1 = expm1c(x);
+  e1 = em1 / x;
+  e2 = (em1 - x) / (x * x);
+}
+
+/// e^{-x} sum_{j >= m} x^j / j! * weight(j), summed until the terms are negligible.
+/// With weight 1 this is the regularised lower incomplete gamma function P(m, x).
+template <typename Weight>
+double poisson_tail(int m, double x, Weight weight) {
+  double term = std::exp(-x);  // e^{-x} x^j / j!, starting at j = 0
+  for (int j = 1; j <= m; ++j) term *= x / j;
+  double sum = 0.0;
+  for (int j = m; j < m + 200; ++j) {
+    const double add = term * weight(j);
+    sum += add;
+    if (j > m && std::abs(add) <= 1e-18 * std::abs(sum)) break;
+    term *= x / (j + 1);
+  }
+  return sum;
+}
+
+long double binomial_coefficient(int n, int k) {
+  long double c = 1.0L;
+  for (int i = 1; i <= k; ++i) c = c * (n - k + i) / i;
+  return c;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- params
+
+std::string_view to_string(QFilterKind kind) {
+  switch (kind) {
+    case QFilterKind::thesis: return "thesis";
+    case QFilterKind::notch: return "notch";
+    case QFilterKind::binomial: return "binomial";
+  }
+  return "unknown";
+}
+
+QFilterKind q_filter_kind_from_string(std::string_view name) {
+  if (name == "thesis") return QFilterKind::thesis;
+  if (name == "notch") return QFilterKind::notch;
+  if (name == "binomial") return QFilterKind::binomial;
+  throw std::invalid_argument("QFilterParams.kind ('" + std::string(name) +
+                              "') must be one of 'thesis', 'notch', 'binomial'");
+}
+
+void QFilterParams::validate() const {
+  if (kind != QFilterKind::thesis && kind != QFilterKind::notch && kind != QFilterKind::binomial) {
+    throw_invalid_field(kOwner, "kind", static_cast<double>(static_cast<int>(kind)),
+                        "be thesis, notch or binomial");
+  }
+  require_positive(kOwner, "cutoff", cutoff);
+  require_positive(kOwner, "fundamental", fundamental);
+  if (n_bandpass < 0) throw_invalid_field(kOwner, "n_bandpass", n_bandpass, "be >= 0");
+  require_positive(kOwner, "bandwidth", bandwidth);
+  if (order < 1) throw_invalid_field(kOwner, "order", order, "be >= 1");
+  require_nonnegative(kOwner, "lower_corner_floor", lower_corner_floor);
+
+  if (n_bandpass == 0) return;
+  const double s = sigma();
+  if (kind == QFilterKind::thesis) {
+    if (lower_corner_floor == 0.0 && !(fundamental - s > 0.0)) {
+      throw_invalid_field(
+          kOwner, "bandwidth", bandwidth,
+          "be < 2 * fundamental (" + format_value(2.0 * fundamental) +
+              ") so every band's lower corner i*fundamental - bandwidth/2 is > 0 (band 1: " +
+              format_value(fundamental - s) + "), or set lower_corner_floor > 0");
+    }
+    if (!(lower_corner_floor < fundamental + s)) {
+      throw_invalid_field(kOwner, "lower_corner_floor", lower_corner_floor,
+                          "be < fundamental + bandwidth/2 (" + format_value(fundamental + s) +
+                              "), the upper corner of band 1");
+    }
+  } else if (kind == QFilterKind::notch) {
+    if (!(s < fundamental)) {
+      throw_invalid_field(kOwner, "bandwidth", bandwidth,
+                          "be < 2 * fundamental (" + format_value(2.0 * fundamental) +
+                              ") for kind notch, so every pole pair is complex "
+                              "(zeta_i = bandwidth / (2 i fundamental) < 1)");
+    }
+  }
+}
+
+void QFilterParams::validate_sampling(double dt) const {
+  validate();
+  require_positive("QFilter", "dt", dt);
+  const double nyquist = kPi / dt;
+  if (!(cutoff < nyquist)) {
+    throw_invalid_field(kOwner, "cutoff", cutoff,
+                        "be < the Nyquist frequency pi/dt (" + format_value(nyquist) + ")");
+  }
+  if (kind != QFilterKind::binomial && n_bandpass > 0) {
+    const double top = n_bandpass * fundamental + sigma();
+    if (!(top < nyquist)) {
+      throw_invalid_field(kOwner, "n_bandpass", n_bandpass,
+                          "keep n_bandpass * fundamental + bandwidth/2 (" + format_value(top) +
+                              ") below the Nyquist frequency pi/dt (" + format_value(nyquist) +
+                              ") (harmonics above Nyquist)");
+    }
+  }
+}
+
+// ---------------------------------------------------------------- analytic response
+
+std::complex<double> q_filter_sensitivity(const QFilterParams& p, double omega) {
+  const cd s(0.0, omega);
+  switch (p.kind) {
+    case QFilterKind::thesis: return 1.0 - q_filter_response(p, omega);
+    case QFilterKind::notch: {
+      cd h = s / (s + p.cutoff);
+      const double two_sigma = p.bandwidth;
+      for (int i = 1; i <= p.n_bandpass; ++i) {
+        const double w = i * p.fundamental;
+        const double num = w * w - omega * omega;  // s^2 + w^2 on the j omega axis
+        h *= num / cd(num, two_sigma * omega);
+      }
+      return h;
+    }
+    case QFilterKind::binomial: return std::pow(s / (s + p.cutoff), p.order);
+  }
+  return 0.0;
+}
+
+std::complex<double> q_filter_response(const QFilterParams& p, double omega) {
+  if (p.kind != QFilterKind::thesis) return 1.0 - q_filter_sensitivity(p, omega);
+  const cd s(0.0, omega);
+  cd q = p.cutoff / (s + p.cutoff);
+  for (int i = 1; i <= p.n_bandpass; ++i) {
+    const double a = upper_corner(p, i);
+    const double b = lower_corner(p, i);
+    q += a / (s + a) - b / (s + b);
+  }
+  return q;
+}
+
+// ---------------------------------------------------------------- realisation
+
+struct QFilter::Continuous {
+  std::vector<std::pair<double, double>> real;  // (pole, residue)
+  std::vector<std::pair<cd, cd>> pairs;         // (upper pole, residue)
+  int chain_order = 0;
+  double chain_rate = 0.0;
+  std::vector<double> chain_output;
+  double direct = 0.0;
+};
+
+namespace {
+
+void add_real_mode(std::vector<std::pair<double, double>>& modes, double pole, double residue) {
+  for (auto& m : modes) {
+    if (std::abs(m.first - pole) <= 1e-12 * std::max(std::abs(m.first), std::abs(pole))) {
+      m.second += residue;
+      return;
+    }
+  }
+  modes.emplace_back(pole, residue);
+}
+
+}  // namespace
+
+QFilter::QFilter(const QFilterParams& params, double dt, bool derivative)
+    : params_(params), dt_(dt), derivative_(derivative) {
+  params_.validate_sampling(dt);
+  const QFilterParams& p = params_;
+  const double g = p.cutoff;
+  const double sigma = p.sigma();
+  Continuous c;
+
+  switch (p.kind) {
+    case QFilterKind::thesis: {
+      add_real_mode(c.real, -g, g);
+      for (int i = 1; i <= p.n_bandpass; ++i) {
+        const double a = upper_corner(p, i);
+        const double b = lower_corner(p, i);
+        add_real_mode(c.real, -a, a);
+        add_real_mode(c.real, -b, -b);
+      }
+      // Drop modes whose residues cancelled (coincident corners of different bands).
+      c.real.erase(std::remove_if(c.real.begin(), c.real.end(),
+                                  [](const std::pair<double, double>& m) {
+                                    return std::abs(m.second) <= 1e-12 * std::abs(m.first);
+                                  }),
+                   c.real.end());
+      break;
+    }
+    case QFilterKind::notch: {
+      // 1 - Q = H = [s/(s+g)] prod_i F_i, F_i = (s^2 + w_i^2)/(s^2 + 2 sigma s + w_i^2);
+      // the residues of Q are minus those of H, all poles simple.
+      const int n = p.n_bandpass;
+      // Pole -g: Res_H = -g prod_i F_i(-g).
+      double prod = 1.0;
+      for (int i = 1; i <= n; ++i) {
+        const double w = i * p.fundamental;
+        prod *= (g * g + w * w) / ((g - sigma) * (g - sigma) + (w - sigma) * (w + sigma));
+      }
+      c.real.emplace_back(-g, g * prod);
+      // Pole p_k = -sigma + j wd_k, wd_k = sqrt(w_k^2 - sigma^2). There
+      // p^2 + w_k^2 = -2 sigma p, p - conj(p) = 2 j wd_k, and for i != k
+      // F_i(p_k) = 1 - 2 sigma p_k / (w_i^2 - w_k^2) (exact identities, no cancellation).
+      for (int k = 1; k <= n; ++k) {
+        const double wk = k * p.fundamental;
+        const double wd = std::sqrt((wk - sigma) * (wk + sigma));
+        const cd pk(-sigma, wd);
+        cd res = pk / (pk + g) * (-2.0 * sigma * pk) / cd(0.0, 2.0 * wd);
+        for (int i = 1; i <= n; ++i) {
+          if (i == k) continue;
+          const double wi = i * p.fundamental;
+          res *= 1.0 - 2.0 * sigma * pk / ((wi - wk) * (wi + wk));
+        }
+        c.pairs.emplace_back(pk, -res);
+      }
+      break;
+    }
+    case QFilterKind::binomial: {
+      // 1 - Q = (1 - G)^k with G = g/(s+g), so Q = sum_{m=1..k} C(k,m) (-1)^{m+1} G^m.
+      c.chain_order = p.order;
+      c.chain_rate = g;
+      for (int m = 1; m <= p.order; ++m) {
+        const double sign = (m % 2 == 1) ? 1.0 : -1.0;
+        c.chain_output.push_back(sign * static_cast<double>(binomial_coefficient(p.order, m)));
+      }
+      break;
+    }
+  }
+
+  if (derivative_) {
+    for (auto& m : c.real) {
+      c.direct += m.second;
+      m.second *= m.first;
+    }
+    for (auto& m : c.pairs) {
+      c.direct += 2.0 * m.second.real();
+      m.second *= m.first;
+    }
+    if (c.chain_order > 0) {
+      // C' = C A with A = -g I + g (subdiagonal ones): C'_j = g (c_{j+1} - c_j); D' = C B = g c_1.
+      const int k = c.chain_order;
+      std::vector<double> out(k);
+      for (int j = 0; j < k; ++j) {
+        const double next = (j + 1 < k) ? c.chain_output[j + 1] : 0.0;
+        out[j] = c.chain_rate * (next - c.chain_output[j]);
+      }
+      c.direct += c.chain_rate * c.chain_output[0];
+      c.chain_output = std::move(out);
+    }
+  }
+  build(c);
+  reset(0.0);
+}
+
+void QFilter::build(const Continuous& c) {
+  const double T = dt_;
+  direct_ = c.direct;
+  feedthrough_ = c.direct;
+
+  // First-order hold equivalent of r/(s-p), x = p T:
+  //   lambda = e^x, input gain r T E1(x)^2, feedthrough r T E2(x),
+  // with E1 = (e^x - 1)/x and E2 = (e^x - 1 - x)/x^2 (derivation: with the input
+  // linear between samples, x_{n+1} = e^{pT} x_n + G0 u_n + G1 (u_{n+1} - u_n)/T,
+  // G0 = T E1, G1 = T^2 E2; the state xi = x - G1 u / T removes u_{n+1}).
+  for (const auto& [pole, residue] : c.real) {
+    cd e1, e2;
+    phi_functions(cd(pole * T), e1, e2);
+    real_pole_.push_back(pole);
+    real_residue_.push_back(residue);
+    real_lam_.push_back(std::exp(pole * T));
+    real_in_.push_back(residue * T * (e1 * e1).real());
+    feedthrough_ += residue * T * e2.real();
+  }
+  for (const auto& [pole, residue] : c.pairs) {
+    cd e1, e2;
+    phi_functions(pole * T, e1, e2);
+    const cd lam = std::exp(pole * T);
+    // The conjugate pair contributes 2 Re(.) of one complex mode: the state carries
+    // twice the input gain and the output is its real part.
+    const cd in = 2.0 * residue * T * e1 * e1;
+    pair_pole_.push_back(pole);
+    pair_residue_.push_back(residue);
+    pair_lam_re_.push_back(lam.real());
+    pair_lam_im_.push_back(lam.imag());
+    pair_in_re_.push_back(in.real());
+    pair_in_im_.push_back(in.imag());
+    feedthrough_ += 2.0 * (residue * T * e2).real();
+  }
+  if (c.chain_order > 0) {
+    // Chain A = -g I + g N (N: ones on the subdiagonal), B = g e_1, x = g T:
+    //   Phi = e^{AT} lower-triangular Toeplitz, phi_j = e^{-x} x^j / j!,
+    //   G0_m = P(m, x),  G1_m = (1/g) e^{-x} sum_{j>=m} (j+1-m) x^{j+1}/(j+1)!  (m = 1..k),
+    // P the regularised lower incomplete gamma function, both summed as
+    // positive series (no cancellation for small x).
+    const int k = c.chain_order;
+    const double g = c.chain_rate;
+    const double x = g * T;
+    chain_order_ = k;
+    chain_rate_ = g;
+    chain_output_ = c.chain_output;
+    chain_phi_.assign(k, 0.0);
+    double term = std::exp(-x);
+    for (int j = 0; j < k; ++j) {
+      chain_phi_[j] = term;
+      term *= x / (j + 1);
+    }
+    std::vector<double> g0(k), g1(k);
+    for (int m = 1; m <= k; ++m) {
+      g0[m - 1] = poisson_tail(m, x, [](int) { return 1.0; });
+      // sum_{j>=m} (j+1-m) x^{j+1}/(j+1)! = sum_{i>=m+1} (i-m) x^i / i!
+      g1[m - 1] = poisson_tail(m + 1, x, [m](int i) { return static_cast<double>(i - m); }) / g;
+    }
+    // beta = G0 + (Phi - I) G1 / T ; feedthrough += C G1 / T.
+    chain_in_.assign(k, 0.0);
+    for (int m = 0; m < k; ++m) {
+      double phi_g1 = 0.0;
+      for (int j = 0; j <= m; ++j) phi_g1 += chain_phi_[j] * g1[m - j];
+      chain_in_[m] = g0[m] + (phi_g1 - g1[m]) / T;
+      feedthrough_ += chain_output_[m] * g1[m] / T;
+    }
+    // Unit steady state: (I - Phi) xi = beta, forward substitution.
+    chain_ss_.assign(k, 0.0);
+    for (int m = 0; m < k; ++m) {
+      double rhs = chain_in_[m];
+      for (int j = 1; j <= m; ++j) rhs += chain_phi_[j] * chain_ss_[m - j];
+      chain_ss_[m] = rhs / (1.0 - chain_phi_[0]);
+    }
+    chain_x_.assign(k, 0.0);
+  }
+
+  real_x_.assign(real_lam_.size(), 0.0);
+  real_ss_.resize(real_lam_.size());
+  for (std::size_t i = 0; i < real_lam_.size(); ++i) {
+    real_ss_[i] = real_in_[i] / (1.0 - real_lam_[i]);
+  }
+  const std::size_t np = pair_lam_re_.size();
+  pair_x_re_.assign(np, 0.0);
+  pair_x_im_.assign(np, 0.0);
+  pair_ss_re_.resize(np);
+  pair_ss_im_.resize(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    const cd ss = cd(pair_in_re_[k], pair_in_im_[k]) /
+                  (1.0 - cd(pair_lam_re_[k], pair_lam_im_[k]));
+    pair_ss_re_[k] = ss.real();
+    pair_ss_im_[k] = ss.imag();
+  }
+}
+
+// ---------------------------------------------------------------- stepping
+
+double QFilter::update(double u) {
+  double y = feedthrough_ * u;
+  const std::size_t nr = real_x_.size();
+  double* xr = real_x_.data();
+  const double* lam = real_lam_.data();
+  const double* in = real_in_.data();
+  for (std::size_t i = 0; i < nr; ++i) {
+    y += xr[i];
+    xr[i] = lam[i] * xr[i] + in[i] * u;
+  }
+  const std::size_t np = pair_x_re_.size();
+  double* pre = pair_x_re_.data();
+  double* pim = pair_x_im_.data();
+  const double* lre = pair_lam_re_.data();
+  const double* lim = pair_lam_im_.data();
+  const double* ire = pair_in_re_.data();
+  const double* iim = pair_in_im_.data();
+  for (std::size_t k = 0; k < np; ++k) {
+    const double a = pre[k];
+    const double b = pim[k];
+    y += a;
+    pre[k] = lre[k] * a - lim[k] * b + ire[k] * u;
+    pim[k] = lim[k] * a + lre[k] * b + iim[k] * u;
+  }
+  if (chain_order_ > 0) {
+    const int k = chain_order_;
+    double* xi = chain_x_.data();
+    const double* phi = chain_phi_.data();
+    const double* c = chain_output_.data();
+    const double* beta = chain_in_.data();
+    for (int m = 0; m < k; ++m) y += c[m] * xi[m];
+    // xi_m <- sum_{j<=m} phi_j xi_{m-j} + beta_m u, from the bottom so that the
+    // entries read are still the old ones.
+    for (int m = k - 1; m >= 0; --m) {
+      double acc = beta[m] * u;
+      for (int j = 0; j <= m; ++j) acc += phi[j] * xi[m - j];
+      xi[m] = acc;
+    }
+  }
+  return y;
+}
+
+Eigen::VectorXd QFilter::filter(const Eigen::Ref<const Eigen::VectorXd>& u) {
+  Eigen::VectorXd y(u.size());
+  for (Eigen::Index i = 0; i < u.size(); ++i) y(i) = update(u(i));
+  return y;
+}
+
+void QFilter::reset(double u0) {
+  for (std::size_t i = 0; i < real_x_.size(); ++i) real_x_[i] = real_ss_[i] * u0;
+  for (std::size_t k = 0; k < pair_x_re_.size(); ++k) {
+    pair_x_re_[k] = pair_ss_re_[k] * u0;
+    pair_x_im_[k] = pair_ss_im_[k] * u0;
+  }
+  for (std::size_t m = 0; m < chain_x_.size(); ++m) chain_x_[m] = chain_ss_[m] * u0;
+}
+
+// ---------------------------------------------------------------- responses
+
+std::complex<double> QFilter::response(double omega) const {
+  const cd q = q_filter_response(params_, omega);
+  return derivative_ ? cd(0.0, omega) * q : q;
+}
+
+std::complex<double> QFilter::realised_response(double omega) const {
+  const cd s(0.0, omega);
+  cd y = direct_;
+  for (std::size_t i = 0; i < real_pole_.size(); ++i) y += real_residue_[i] / (s - real_pole_[i]);
+  for (std::size_t k = 0; k < pair_pole_.size(); ++k) {
+    const cd p = pair_pole_[k];
+    const cd r = pair_residue_[k];
+    y += r / (s - p) + std::conj(r) / (s - std::conj(p));
+  }
+  if (chain_order_ > 0) {
+    const cd gs = chain_rate_ / (s + chain_rate_);
+    cd power = 1.0;
+    for (int m = 0; m < chain_order_; ++m) {
+      power *= gs;
+      y += chain_output_[m] * power;
+    }
+  }
+  return y;
+}
+
+std::complex<double> QFilter::discrete_response(double omega) const {
+  const cd z = std::polar(1.0, omega * dt_);
+  cd y = feedthrough_;
+  for (std::size_t i = 0; i < real_lam_.size(); ++i) y += real_in_[i] / (z - real_lam_[i]);
+  for (std::size_t k = 0; k < pair_lam_re_.size(); ++k) {
+    // state transfer (in/2)/(z - lam) + conj(in/2)/(z - conj(lam)), see build().
+    const cd lam(pair_lam_re_[k], pair_lam_im_[k]);
+    const cd half_in = 0.5 * cd(pair_in_re_[k], pair_in_im_[k]);
+    y += half_in / (z - lam) + std::conj(half_in) / (z - std::conj(lam));
+  }
+  if (chain_order_ > 0) {
+    // C (z I - Phi)^-1 beta by forward substitution (z - phi_0) w_m - sum_{j>=1} phi_j w_{m-j} = beta_m.
+    const int k = chain_order_;
+    std::vector<cd> w(k);
+    for (int m = 0; m < k; ++m) {
+      cd rhs = chain_in_[m];
+      for (int j = 1; j <= m; ++j) rhs += chain_phi_[j] * w[m - j];
+      w[m] = rhs / (z - chain_phi_[0]);
+      y += chain_output_[m] * w[m];
+    }
+  }
+  return y;
+}
+
+namespace {
+template <typename F>
+Eigen::VectorXcd map_omega(const Eigen::Ref<const Eigen::VectorXd>& omega, F f) {
+  Eigen::VectorXcd out(omega.size());
+  for (Eigen::Index i = 0; i < omega.size(); ++i) out(i) = f(omega(i));
+  return out;
+}
+}  // namespace
+
+Eigen::VectorXcd QFilter::response(const Eigen::Ref<const Eigen::VectorXd>& omega) const {
+  return map_omega(omega, [this](double w) { return response(w); });
+}
+Eigen::VectorXcd QFilter::discrete_response(const Eigen::Ref<const Eigen::VectorXd>& omega) const {
+  return map_omega(omega, [this](double w) { return discrete_response(w); });
+}
+Eigen::VectorXcd QFilter::realised_response(const Eigen::Ref<const Eigen::VectorXd>& omega) const {
+  return map_omega(omega, [this](double w) { return realised_response(w); });
+}
+
+std::complex<double> QFilter::band_response(int band, double omega) const {
+  if (params_.kind != QFilterKind::thesis) {
+    throw std::invalid_argument("QFilter.band_response needs kind thesis (kind is " +
+                                std::string(to_string(params_.kind)) + ")");
+  }
+  if (band < 0 || band > params_.n_bandpass) {
+    throw_invalid_field("QFilter.band_response", "band", band,
+                        "be within [0, n_bandpass] (" + std::to_string(params_.n_bandpass) + ")");
+  }
+  const cd s(0.0, omega);
+  if (band == 0) return params_.cutoff / (s + params_.cutoff);
+  const double a = upper_corner(params_, band);
+  const double b = lower_corner(params_, band);
+  return a / (s + a) - b / (s + b);
+}
+
+// ---------------------------------------------------------------- poles
+
+int QFilter::order() const {
+  return static_cast<int>(real_pole_.size() + 2 * pair_pole_.size()) + chain_order_;
+}
+
+Eigen::VectorXcd QFilter::poles() const {
+  Eigen::VectorXcd out(order());
+  Eigen::Index n = 0;
+  for (double p : real_pole_) out(n++) = p;
+  for (const cd& p : pair_pole_) {
+    out(n++) = p;
+    out(n++) = std::conj(p);
+  }
+  for (int m = 0; m < chain_order_; ++m) out(n++) = -chain_rate_;
+  return out;
+}
+
+Eigen::VectorXcd QFilter::discrete_poles() const {
+  Eigen::VectorXcd out(order());
+  Eigen::Index n = 0;
+  for (double l : real_lam_) out(n++) = l;
+  for (std::size_t k = 0; k < pair_lam_re_.size(); ++k) {
+    const cd l(pair_lam_re_[k], pair_lam_im_[k]);
+    out(n++) = l;
+    out(n++) = std::conj(l);
+  }
+  for (int m = 0; m < chain_order_; ++m) out(n++) = chain_phi_[0];
+  return out;
+}
+
+}  // namespace quadrobust

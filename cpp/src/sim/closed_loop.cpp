@@ -1,0 +1,171 @@
+#include "quadrobust/sim/closed_loop.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <optional>
+
+#include "quadrobust/common/validation.hpp"
+#include "quadrobust/control/sliding_mode_attitude.hpp"
+#include "quadrobust/model/quadrotor.hpp"
+#include "quadrobust/model/rotations.hpp"
+#include "quadrobust/model/state_check.hpp"
+#include "quadrobust/observers/acceleration_dob.hpp"
+#include "quadrobust/observers/velocity_dob.hpp"
+
+namespace quadrobust {
+
+namespace {
+
+/// Theta'' from the true state and its derivative: d/dt (T(Theta) omega), by a central
+/// difference along (Theta', omega') (error ~1e-10, far below every signal of interest).
+Eigen::Vector3d euler_acceleration(const StateVector& x, const StateVector& dx) {
+  constexpr double h = 1e-6;
+  const Eigen::Vector3d e = x.segment<3>(6), w = x.segment<3>(9);
+  const Eigen::Vector3d de = dx.segment<3>(6), dw = dx.segment<3>(9);
+  const Eigen::Vector3d plus = EulerTrig(e + h * de).euler_rates(w + h * dw);
+  const Eigen::Vector3d minus = EulerTrig(e - h * de).euler_rates(w - h * dw);
+  return (plus - minus) / (2.0 * h);
+}
+
+}  // namespace
+
+SimulationLog simulate(const Scenario& sc) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  sc.validate();
+  const double dt = sc.dt;
+  const long n = sc.steps();
+  const QuadrotorParams truth = sc.parameter_error.apply(sc.nominal);
+  const Quadrotor plant(truth);
+  const Mixer mixer(sc.nominal);  // the controllers allocate with the nominal b, d, l
+  const Eigen::Vector3d nominal_inertia = sc.nominal.inertia();
+  const double nominal_mass = sc.nominal.mass, g = sc.nominal.gravity;
+
+  WindField wind(sc.wind, dt, sc.seed);
+  Imu imu(sc.imu, dt, sc.seed);
+  PositionSensor position_sensor(sc.position_sensor, sc.seed);
+  PassThroughEstimator estimator(sc.estimator, dt, sc.seed);
+  PositionController position_controller(sc.position_control, dt);
+  ReferenceAngleFilter reference_filter(sc.reference_filter, dt);
+  SlidingModeAttitudeController attitude_controller(sc.attitude_control, dt);
+  std::optional<AccelerationDob> position_dob;
+  std::optional<VelocityDob> attitude_dob;
+  if (sc.position_dob.mode == DobMode::observer) position_dob.emplace(sc.position_dob.q, dt);
+  if (sc.attitude_dob.mode == DobMode::observer) {
+    attitude_dob.emplace(sc.attitude_dob.q, nominal_inertia, dt);
+  }
+
+  // Start on the reference, level, at the fixed yaw, with the nominal hover command.
+  const PositionReference ref0 = evaluate_reference(sc.reference, 0.0);
+  const double yaw0 = sc.position_control.yaw_reference;
+  QuadrotorState x = plant.hover_state(ref0.position, yaw0);
+  x.velocity() = ref0.velocity;
+  estimator.reset(ref0.position, ref0.velocity, sc.seed);
+  reference_filter.reset(Eigen::Vector3d(0.0, 0.0, yaw0));
+  Eigen::Vector4d applied_controls(nominal_mass * g, 0.0, 0.0, 0.0);
+  double applied_specific_thrust = g;  // U1 / m_n realised over the last step [m/s^2]
+  PlantInput input;
+  input.rotor_speed_command = mixer.allocate(applied_controls).rotor_speeds;
+
+  SimulationLog log;
+  log.allocate(n);
+  for (long k = 0; k < n; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    // 1-2. environment and sensors at t_k
+    input.wind_velocity = wind.step();
+    const Vector6d periodic_now = sc.periodic.evaluate(t);
+    const StateVector dx = plant.derivative(x.x, input, periodic_now);
+    const ImuMeasurement imu_sample = imu.sample(x, dx);
+    const Eigen::Vector3d measured_position = position_sensor.sample(x);
+    // 3. estimate
+    const StateEstimate& est = estimator.update(x, imu_sample, measured_position);
+    // 4. reference and the true lumped disturbances
+    const PositionReference ref = evaluate_reference(sc.reference, t);
+    const Eigen::Vector3d true_euler_rates = EulerTrig(x.euler()).euler_rates(x.body_rates());
+    Vector6d true_disturbance;
+    // The thrust realised over the last step acts along the body z axis of the attitude
+    // the vehicle actually has, so that is where the nominal model puts it: the lumped
+    // disturbance is then external forces and parameter error, not attitude-tracking lag.
+    Eigen::Vector3d nominal_acceleration_true = body_z_axis(x.euler()) * applied_specific_thrust;
+    nominal_acceleration_true.z() -= g;
+    true_disturbance.head<3>() = dx.segment<3>(3) - nominal_acceleration_true;
+    true_disturbance.tail<3>() = euler_acceleration(x.x, dx) -
+                                 applied_controls.tail<3>().cwiseQuotient(nominal_inertia) -
+                                 attitude_coupling(true_euler_rates, nominal_inertia);
+    // 5-6. position loop
+    Vector6d estimate = Vector6d::Zero();
+    if (position_dob) {
+      Eigen::Vector3d applied_mu = body_z_axis(est.euler) * applied_specific_thrust;
+      applied_mu.z() -= g;
+      estimate.head<3>() = position_dob->update(est.acceleration, applied_mu);
+    } else if (sc.position_dob.mode == DobMode::oracle) {
+      estimate.head<3>() = true_disturbance.head<3>();
+    }
+    const PositionControlOutput pos = position_controller.update(ref, est.position, est.velocity,
+                                                                 estimate.head<3>());
+    const AttitudeReference att_ref = reference_filter.update(pos.attitude_reference);
+    // 7-8. attitude loop
+    if (attitude_dob) {
+      estimate.tail<3>() = attitude_dob->update(
+          est.euler_rates, applied_controls.tail<3>(),
+          attitude_coupling(est.euler_rates, nominal_inertia));
+    } else if (sc.attitude_dob.mode == DobMode::oracle) {
+      estimate.tail<3>() = true_disturbance.tail<3>();
+    }
+    const SlidingModeOutput att = attitude_controller.update(att_ref, est.euler, est.euler_rates,
+                                                             estimate.tail<3>());
+    // 9. allocation; the realised command goes back to the observers
+    const Eigen::Vector4d requested(pos.thrust, att.torque.x(), att.torque.y(), att.torque.z());
+    const MixerOutput mix = mixer.allocate_prioritized(requested);
+    applied_controls = mix.realised_controls;
+    attitude_controller.apply_realised_torque(applied_controls.tail<3>());
+    applied_specific_thrust = applied_controls(0) / nominal_mass;
+    input.rotor_speed_command = mix.rotor_speeds;
+
+    log.time(k) = t;
+    log.position.row(k) = x.position().transpose();
+    log.reference_position.row(k) = ref.position.transpose();
+    log.velocity.row(k) = x.velocity().transpose();
+    log.reference_velocity.row(k) = ref.velocity.transpose();
+    log.euler.row(k) = x.euler().transpose();
+    log.euler_reference.row(k) = att_ref.angle.transpose();
+    log.body_rates.row(k) = x.body_rates().transpose();
+    log.controls.row(k) = applied_controls.transpose();
+    log.rotor_speeds.row(k) = mix.rotor_speeds.transpose();
+    log.disturbance.row(k) = true_disturbance.transpose();
+    log.disturbance_estimate.row(k) = estimate.transpose();
+    log.status(k) = (pos.saturated ? kStatusPositionSaturated : 0) |
+                    (mix.saturated() ? kStatusRotorClipped : 0);
+    log.steps = k + 1;
+
+    // 10. plant over [t_k, t_k+1]
+    x = plant.step(x, input, t, dt, sc.substeps, [&](double time) {
+      return time == t ? periodic_now : sc.periodic.evaluate(time);
+    });
+    const double t_next = t + dt;
+    std::string problem = state_problem(x);
+    if (problem.empty()) {
+      const double error = (x.position() - evaluate_reference(sc.reference, t_next).position).norm();
+      if (error > sc.max_position_error) {
+        problem = "position error " + format_value(error) + " m exceeds Scenario.max_position_error (" +
+                  format_value(sc.max_position_error) + " m)";
+      } else if (std::abs(x.euler().x()) > sc.max_tilt || std::abs(x.euler().y()) > sc.max_tilt) {
+        problem = "tilt (roll " + format_value(x.euler().x()) + ", pitch " +
+                  format_value(x.euler().y()) + " rad) exceeds Scenario.max_tilt (" +
+                  format_value(sc.max_tilt) + " rad)";
+      }
+    }
+    if (!problem.empty()) {
+      log.diverged = true;
+      log.divergence_time = t_next;
+      log.message = "diverged at t = " + format_value(t_next) + " s (step " +
+                    std::to_string(k + 1) + "): " + problem;
+      log.truncate();
+      break;
+    }
+  }
+  log.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return log;
+}
+
+}  // namespace quadrobust

@@ -1,0 +1,168 @@
+#include "quadrobust/sim/scenario.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "quadrobust/common/validation.hpp"
+
+namespace quadrobust {
+
+namespace {
+
+constexpr const char* kOwner = "Scenario";
+constexpr double kDeg = M_PI / 180.0;
+
+void require_same(const char* field, double value, const char* source, double expected) {
+  if (value != expected) {
+    throw_invalid_field(kOwner, field, value,
+                        std::string("equal ") + source + " (" + format_value(expected) +
+                            "): every component must use the same nominal model");
+  }
+}
+
+void validate_dob(const char* field, const DobSettings& dob, double dt) {
+  if (dob.mode != DobMode::observer) return;
+  try {
+    QFilter(dob.q, dt);  // the filter's own checks, including the ones that need dt
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string(kOwner) + "." + field + ": " + e.what());
+  }
+}
+
+}  // namespace
+
+void set_position_bandwidth(PositionControllerParams& params, double bandwidth) {
+  require_positive("set_position_bandwidth", "bandwidth", bandwidth);
+  params.kp.setConstant(3.0 * bandwidth * bandwidth);
+  params.kd.setConstant(3.0 * bandwidth);
+  params.ki.setConstant(bandwidth * bandwidth * bandwidth);
+}
+
+long Scenario::steps() const { return std::lround(duration / dt); }
+
+void Scenario::validate() const {
+  require_positive(kOwner, "duration", duration);
+  require_positive(kOwner, "dt", dt);
+  if (!(duration >= dt)) {
+    throw_invalid_field(kOwner, "duration", duration, "be >= dt (" + format_value(dt) + " s)");
+  }
+  if (substeps < 1) throw_invalid_field(kOwner, "substeps", substeps, "be >= 1");
+  require_positive(kOwner, "max_position_error", max_position_error);
+  if (!(max_tilt > 0.0 && max_tilt < 0.5 * M_PI)) {
+    throw_invalid_field(kOwner, "max_tilt", max_tilt, "be within (0, pi/2)");
+  }
+  nominal.validate();
+  parameter_error.validate();
+  wind.validate();
+  imu.validate();
+  position_sensor.validate();
+  estimator.validate();
+  position_control.validate();
+  reference_filter.validate();
+  attitude_control.validate();
+  reference.validate();
+  require_same("imu.gravity", imu.gravity, "nominal.gravity", nominal.gravity);
+  require_same("estimator.gravity", estimator.gravity, "nominal.gravity", nominal.gravity);
+  require_same("position_control.gravity", position_control.gravity, "nominal.gravity",
+               nominal.gravity);
+  require_same("position_control.nominal_mass", position_control.nominal_mass, "nominal.mass",
+               nominal.mass);
+  const Eigen::Vector3d inertia = nominal.inertia();
+  const char* inertia_fields[] = {"attitude_control.nominal_inertia[0]",
+                                  "attitude_control.nominal_inertia[1]",
+                                  "attitude_control.nominal_inertia[2]"};
+  for (int i = 0; i < 3; ++i) {
+    require_same(inertia_fields[i], attitude_control.nominal_inertia(i), "nominal.inertia()",
+                 inertia(i));
+  }
+  validate_dob("position_dob", position_dob, dt);
+  validate_dob("attitude_dob", attitude_dob, dt);
+}
+
+// ---- Presets: every number the thesis leaves open, chosen once ---------------------
+//
+// Vehicle: Table 8.1 (QuadrotorParams defaults) with the drag acting 5 cm above the
+// centre of mass, so gusts also disturb the attitude (thesis Fig 8.2/8.23).
+// Plant: 15 % heavier than the nominal model (thesis section 8: 15 % mass uncertainty).
+// Wind: MIL-F-8785C light turbulence at 10 m (W20 = 15 kn = 7.7 m/s) advected by a
+//   mean wind of the same speed along world +X.
+// Periodic: eq 8.1 on X, Y, Z and eq 8.2 on phi, theta, psi.
+// Sensors: PX4-SITL-like IMU noise (ImuParams defaults) with constant biases
+//   accel [0.05, -0.04, 0.08] m/s^2, gyro [0.01, -0.008, 0.005] rad/s; position sensor
+//   0.01 m per sample; attitude 0.002 rad per sample with bias [0.003, -0.002, 0] rad.
+// Position loop: triple pole at -2 rad/s (kp 12, kd 6, ki 8), psi* = 3.5 deg, tilt <= 30 deg.
+// Reference-angle filter: 10 rad/s (5x the position loop), critically damped.
+// Estimator: position/velocity observer bandwidth 10 rad/s (5x the position loop).
+// Attitude SMC: see sliding_mode_attitude.hpp defaults.
+// DOBs: position Q cut-off 10 rad/s, attitude Q cut-off 30 rad/s; the band-pass bank at
+//   the harmonics of eq 8.1 (w0 = 15 rad/s) and eq 8.2 (w0 = 30 pi rad/s), N = 5,
+//   2 sigma = 30 rad/s; band 1 of the position bank would start at 15 - 15 = 0 rad/s, so
+//   its lower corner is floored at 1 rad/s (QFilterParams.lower_corner_floor).
+// Run: 20 s at 1 kHz, RK4 with one sub-step.
+Scenario Scenario::hover() {
+  Scenario s;
+  s.nominal = QuadrotorParams{};
+  s.nominal.center_of_pressure_height = 0.05;
+  s.parameter_error.mass_scale = 1.15;
+
+  s.wind.turbulence_enabled = true;
+  s.wind.turbulence = DrydenParams::light(10.0);
+  s.wind.mean_velocity = Eigen::Vector3d(s.wind.turbulence.wind_speed_at_20ft, 0.0, 0.0);
+  s.periodic = PeriodicDisturbance::thesis();
+
+  s.imu.gravity = s.nominal.gravity;
+  s.imu.accel_bias = Eigen::Vector3d(0.05, -0.04, 0.08);
+  s.imu.gyro_bias = Eigen::Vector3d(0.01, -0.008, 0.005);
+  s.position_sensor.noise_std = Eigen::Vector3d::Constant(0.01);
+  s.estimator.attitude_noise_std = 0.002;
+  s.estimator.attitude_bias = Eigen::Vector3d(0.003, -0.002, 0.0);
+  s.estimator.gravity = s.nominal.gravity;
+  s.estimator.observer_bandwidth = 10.0;
+
+  s.position_control.nominal_mass = s.nominal.mass;
+  s.position_control.gravity = s.nominal.gravity;
+  s.position_control.yaw_reference = 3.5 * kDeg;
+  s.position_control.max_tilt = 30.0 * kDeg;
+  s.position_control.max_thrust =
+      0.8 * 4.0 * s.nominal.thrust_factor * s.nominal.rotor_speed_max * s.nominal.rotor_speed_max;
+  set_position_bandwidth(s.position_control, 2.0);
+  s.reference_filter.natural_frequency = 10.0;
+  s.reference_filter.damping = 1.0;
+  s.attitude_control.nominal_inertia = s.nominal.inertia();
+
+  s.position_dob.mode = DobMode::observer;
+  s.position_dob.q.kind = QFilterKind::thesis;
+  s.position_dob.q.cutoff = 10.0;
+  s.position_dob.q.fundamental = 15.0;
+  s.position_dob.q.n_bandpass = 5;
+  s.position_dob.q.bandwidth = 30.0;
+  s.position_dob.q.lower_corner_floor = 1.0;
+  s.attitude_dob.mode = DobMode::observer;
+  s.attitude_dob.q.kind = QFilterKind::thesis;
+  s.attitude_dob.q.cutoff = 30.0;
+  s.attitude_dob.q.fundamental = 2.0 * M_PI * 15.0;
+  s.attitude_dob.q.n_bandpass = 5;
+  s.attitude_dob.q.bandwidth = 30.0;
+  s.attitude_dob.q.lower_corner_floor = 1.0;
+
+  s.reference.kind = ReferenceKind::hover;
+  s.reference.center = Eigen::Vector3d(0.0, 0.0, 10.0);
+  s.duration = 20.0;
+  s.dt = 1e-3;
+  s.substeps = 1;
+  s.seed = 1;
+  return s;
+}
+
+// Helix: the hover preset flying a circle of 2 m radius at 0.5 rad/s (1 m/s along the
+// path) while climbing 0.2 m/s, about the hover point; the thesis gives no size.
+Scenario Scenario::helix() {
+  Scenario s = hover();
+  s.reference.kind = ReferenceKind::helix;
+  s.reference.radius = 2.0;
+  s.reference.angular_rate = 0.5;
+  s.reference.climb_rate = 0.2;
+  return s;
+}
+
+}  // namespace quadrobust

@@ -1,0 +1,202 @@
+"""The thesis's chapter 8 experiments on the C++ closed-loop simulator.
+
+Every run goes through :func:`quadrobust.simulate` (one C++ call, GIL released),
+so the functions here only build scenarios, fan runs out over threads and
+tabulate. Variants differ only in the disturbance observers: gains, cut-offs,
+disturbances, sensors and seeds are those of the preset, the same for all.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from concurrent.futures import ThreadPoolExecutor
+from typing import Iterable
+
+import numpy as np
+
+from . import _core
+
+#: Variant names accepted by :func:`configure` and ``quadrobust run --dob``.
+DOB_VARIANTS = ("none", "classical", "binomial", "thesis", "notch", "oracle")
+
+#: 2 sigma [rad/s] of the notch variant when none is given (needs 2 sigma < 2 w0 = 30).
+NOTCH_DEFAULT_BANDWIDTH = 20.0
+
+METRIC_KEYS = ("x", "y", "z", "phi", "theta", "psi")
+_LABELS = {"x": "e_X m", "y": "e_Y m", "z": "e_Z m",
+           "phi": "e_phi deg", "theta": "e_theta deg", "psi": "e_psi deg"}
+
+
+def preset(name: str) -> _core.Scenario:
+    """The ``hover`` or ``helix`` preset of thesis section 8.2."""
+    if name == "hover":
+        return _core.Scenario.hover()
+    if name == "helix":
+        return _core.Scenario.helix()
+    raise ValueError(f"preset ({name!r}) must be 'hover' or 'helix'")
+
+
+def configure(scenario: _core.Scenario, dob: str = "thesis", *, n_bandpass: int | None = None,
+              bandwidth: float | None = None, order: int | None = None,
+              cutoff: float | None = None) -> _core.Scenario:
+    """A copy of ``scenario`` with both disturbance observers set to one variant.
+
+    Parameters
+    ----------
+    dob : {'none', 'classical', 'binomial', 'thesis', 'notch', 'oracle'}
+        ``classical`` is Q = g/(s+g); ``binomial`` 1 - Q = (s/(s+g))^order;
+        ``thesis`` the low-pass plus band-pass bank of eq 4.5/4.6; ``notch`` our
+        variant with exact zeros of 1 - Q at the harmonics; ``oracle`` feeds the
+        true lumped disturbance forward.
+    n_bandpass, bandwidth : int, float, optional
+        Band-pass count N and bandwidth 2 sigma [rad/s] (thesis, notch); default: the
+        preset's (N = 5, 2 sigma = 30), for the notch 2 sigma = 20.
+    order : int, optional
+        Binomial order k (default 2).
+    cutoff : float, optional
+        Low-pass cut-off g [rad/s] of the position DOB (the attitude DOB keeps its own).
+    """
+    if dob not in DOB_VARIANTS:
+        raise ValueError(f"dob ({dob!r}) must be one of {', '.join(DOB_VARIANTS)}")
+    s = copy.deepcopy(scenario)
+    for slot in (s.position_dob, s.attitude_dob):
+        if dob in ("none", "oracle"):
+            slot.mode = dob
+            continue
+        slot.mode = "observer"
+        q = slot.q
+        if dob == "classical":
+            q.kind, q.n_bandpass = "thesis", 0
+        elif dob == "binomial":
+            q.kind, q.order = "binomial", order if order is not None else 2
+        else:
+            q.kind = dob
+            if n_bandpass is not None:
+                q.n_bandpass = n_bandpass
+            if bandwidth is not None:
+                q.bandwidth = bandwidth
+            elif dob == "notch":
+                # the notch needs sigma < w0 (complex pole pairs); the preset's
+                # 2 sigma = 30 rad/s equals 2 w0 of eq 8.1, so it uses 20 rad/s
+                q.bandwidth = NOTCH_DEFAULT_BANDWIDTH
+        slot.q = q
+    if cutoff is not None and s.position_dob.mode == _core.DobMode.observer:
+        q = s.position_dob.q
+        q.cutoff = cutoff
+        s.position_dob.q = q
+    s.validate()
+    return s
+
+
+def run(scenario: _core.Scenario, window_start: float = 5.0) -> dict:
+    """Run one scenario; return ``{'rms', 'max', 'xy_hull_area', 'status', 'steps', 'wall_seconds'}``."""
+    log = _core.simulate(scenario)
+    return summarize(log, window_start)
+
+
+def summarize(log: _core.SimulationLog, window_start: float = 5.0) -> dict:
+    """Metrics of a finished run as plain Python values (JSON-ready)."""
+    out = {"status": log.message, "steps": int(log.steps), "wall_seconds": float(log.wall_seconds)}
+    if log.diverged or log.steps == 0 or log.time[-1] < window_start:
+        nan = {k: math.nan for k in METRIC_KEYS}
+        out.update(rms=dict(nan), max=dict(nan), xy_hull_area=math.nan, xy_ellipse_area=math.nan)
+        return out
+    m = log.metrics(window_start)
+    out.update(rms=dict(m.rms), max=dict(m.max), xy_hull_area=m.xy_hull_area,
+               xy_ellipse_area=m.xy_ellipse_area)
+    return out
+
+
+def run_many(scenarios: Iterable[_core.Scenario], workers: int | None = None,
+             window_start: float = 5.0) -> list[dict]:
+    """Run scenarios on a thread pool (the C++ runs release the GIL); results in input order."""
+    scenarios = list(scenarios)
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(lambda s: run(s, window_start), scenarios))
+
+
+def with_seed(scenario: _core.Scenario, seed: int) -> _core.Scenario:
+    s = copy.deepcopy(scenario)
+    s.seed = seed
+    return s
+
+
+# ---- the thesis's tables ---------------------------------------------------------------
+
+THESIS_TABLES = {
+    # criteria: (DOB, proposed A, proposed B); Tables 8.4-8.7 of the thesis.
+    "8.4": {"columns": ("DOB", "5 BPFs", "3 BPFs"), "rows": {
+        ("rms", "x"): (0.24, 0.1, 0.13), ("max", "x"): (0.33, 0.12, 0.24),
+        ("rms", "y"): (0.1, 0.07, 0.08), ("max", "y"): (0.2, 0.15, 0.17),
+        ("rms", "z"): (0.9, 0.47, 0.5), ("max", "z"): (2.4, 1.5, 1.6),
+        ("rms", "phi"): (1.3, 1.5, 1.53), ("max", "phi"): (3.14, 3.2, 3.4),
+        ("rms", "theta"): (8.6, 7.7, 7.8), ("max", "theta"): (17.1, 13.7, 14.5),
+        ("rms", "psi"): (0.05, 0.03, 0.033), ("max", "psi"): (0.28, 0.08, 0.18)}},
+    "8.5": {"columns": ("DOB", "2sigma=30", "2sigma=20"), "rows": {
+        ("rms", "x"): (0.24, 0.11, 0.13), ("max", "x"): (0.33, 0.12, 0.24),
+        ("rms", "y"): (0.1, 0.07, 0.078), ("max", "y"): (0.2, 0.15, 0.17),
+        ("rms", "z"): (0.9, 0.48, 0.485), ("max", "z"): (2.4, 1.5, 1.6),
+        ("rms", "phi"): (1.3, 1.5, 1.55), ("max", "phi"): (3.14, 3.2, 3.27),
+        ("rms", "theta"): (8.6, 7.8, 7.8), ("max", "theta"): (17.1, 13.9, 14.6),
+        ("rms", "psi"): (0.05, 0.03, 0.036), ("max", "psi"): (0.28, 0.08, 0.12)}},
+    "8.6": {"columns": ("DOB", "5 BPFs", "3 BPFs"), "rows": {
+        ("rms", "x"): (0.24, 0.13, 0.18), ("max", "x"): (0.56, 0.37, 0.45),
+        ("rms", "y"): (0.217, 0.098, 0.14), ("max", "y"): (0.48, 0.2, 0.31),
+        ("rms", "z"): (0.24, 0.13, 0.19), ("max", "z"): (0.49, 0.22, 0.33),
+        ("rms", "phi"): (9.5, 8.1, 9.3), ("max", "phi"): (29.8, 22.3, 23.6),
+        ("rms", "theta"): (13.1, 10.1, 11.5), ("max", "theta"): (49.2, 32.2, 32.8),
+        ("rms", "psi"): (3.78, 3.55, 3.58), ("max", "psi"): (14.6, 5.05, 5.07)}},
+    "8.7": {"columns": ("DOB", "2sigma=30", "2sigma=20"), "rows": {
+        ("rms", "x"): (0.24, 0.13, 0.18), ("max", "x"): (0.56, 0.37, 0.45),
+        ("rms", "y"): (0.217, 0.098, 0.14), ("max", "y"): (0.48, 0.17, 0.24),
+        ("rms", "z"): (0.24, 0.14, 0.23), ("max", "z"): (0.49, 0.28, 0.39),
+        ("rms", "phi"): (9.5, 8.1, 9.3), ("max", "phi"): (29.8, 22.3, 23.6),
+        ("rms", "theta"): (13.1, 10.1, 11.5), ("max", "theta"): (49.2, 32.2, 32.8),
+        ("rms", "psi"): (3.78, 3.55, 3.58), ("max", "psi"): (14.6, 5.05, 5.07)}},
+}
+
+# Our columns per table: (label, configure() keywords). The thesis fixes N or 2 sigma
+# without saying the other; we hold 2 sigma = 30 rad/s in 8.4/8.6 and N = 5 in 8.5/8.7.
+_OUR_COLUMNS = {
+    "8.4": [("no DOB", {"dob": "none"}), ("classical DOB", {"dob": "classical"}),
+            ("N=5", {"dob": "thesis", "n_bandpass": 5, "bandwidth": 30.0}),
+            ("N=3", {"dob": "thesis", "n_bandpass": 3, "bandwidth": 30.0}),
+            ("binomial k=2", {"dob": "binomial", "order": 2}), ("oracle", {"dob": "oracle"})],
+    "8.5": [("no DOB", {"dob": "none"}), ("classical DOB", {"dob": "classical"}),
+            ("2sigma=30", {"dob": "thesis", "n_bandpass": 5, "bandwidth": 30.0}),
+            ("2sigma=20", {"dob": "thesis", "n_bandpass": 5, "bandwidth": 20.0}),
+            ("binomial k=2", {"dob": "binomial", "order": 2}), ("oracle", {"dob": "oracle"})],
+}
+_OUR_COLUMNS["8.6"] = _OUR_COLUMNS["8.4"]
+_OUR_COLUMNS["8.7"] = _OUR_COLUMNS["8.5"]
+_TABLE_PRESET = {"8.4": "hover", "8.5": "hover", "8.6": "helix", "8.7": "helix"}
+
+
+def thesis_table(table: str, seeds: Iterable[int] = range(3), duration: float | None = None,
+                 workers: int | None = None):
+    """Table 8.4, 8.5, 8.6 or 8.7 as a pandas DataFrame: our mean and spread over
+    seeds for each variant, with the thesis's published numbers beside them."""
+    import pandas as pd
+
+    if table not in THESIS_TABLES:
+        raise ValueError(f"table ({table!r}) must be one of {', '.join(THESIS_TABLES)}")
+    base = preset(_TABLE_PRESET[table])
+    if duration is not None:
+        base.duration = duration
+    seeds = list(seeds)
+    columns = _OUR_COLUMNS[table]
+    jobs = [with_seed(configure(base, **kw), seed) for _, kw in columns for seed in seeds]
+    results = run_many(jobs, workers)
+    rows = list(THESIS_TABLES[table]["rows"])
+    data = {}
+    for c, (label, _) in enumerate(columns):
+        block = results[c * len(seeds):(c + 1) * len(seeds)]
+        for stat, key in rows:
+            values = np.array([r[stat][key] for r in block])
+            data.setdefault(f"{label} mean", []).append(float(np.mean(values)))
+            data.setdefault(f"{label} std", []).append(float(np.std(values)))
+    for j, name in enumerate(THESIS_TABLES[table]["columns"]):
+        data[f"thesis {name}"] = [THESIS_TABLES[table]["rows"][r][j] for r in rows]
+    index = [f"{'RMS' if stat == 'rms' else 'Max'}({_LABELS[key]})" for stat, key in rows]
+    return pd.DataFrame(data, index=index)

@@ -79,9 +79,11 @@ SlidingModeOutput SlidingModeAttitudeController::update(const AttitudeReference&
   out.gamma = attitude_coupling(euler_rates, p.nominal_inertia);
   for (int i = 0; i < 3; ++i) {
     const double e = out.error(i);
-    const double s = e_dot(i) + p.alpha(i) * integral_(i) + p.upsilon(i) * signed_power(e, p.eta(i));
+    // |e|^(eta-1) once (pow is the costliest call of the step): |e|^eta sgn e = e |e|^(eta-1).
+    const double power = std::pow(std::abs(e), p.eta(i) - 1.0);
+    const double s = e_dot(i) + p.alpha(i) * integral_(i) + p.upsilon(i) * e * power;
     const double command = reference.acceleration(i) - out.gamma(i) + p.alpha(i) * e +
-                           p.upsilon(i) * signed_power_derivative(e, p.eta(i)) * e_dot(i) +
+                           p.upsilon(i) * p.eta(i) * power * e_dot(i) +
                            p.k_d(i) * s + p.k_switch(i) * switching_function(s, p.boundary_layer) -
                            disturbance_estimate(i);
     out.sliding_variable(i) = s;

@@ -48,7 +48,9 @@ const StateEstimate& PassThroughEstimator::update(const QuadrotorState& truth,
   const EulerTrig trig(estimate_.euler);
   estimate_.body_rates = imu.gyro;
   estimate_.euler_rates = trig.euler_rates(imu.gyro);
-  estimate_.acceleration = trig.rotation() * imu.accel;
+  const Eigen::Matrix3d rotation = trig.rotation();
+  estimate_.thrust_axis = rotation.col(2);
+  estimate_.acceleration = rotation * imu.accel;
   estimate_.acceleration.z() -= params_.gravity;
 
   // Fixed-gain position/velocity observer, explicit (forward Euler) correction with the

@@ -39,7 +39,11 @@ Vector6d Quadrotor::external_accelerations(const StateVector& x, const EulerTrig
 
 StateVector Quadrotor::derivative(const StateVector& x, const PlantInput& input,
                                   const Vector6d& extra) const {
-  const EulerTrig trig(x.segment<3>(6));
+  return derivative(x, EulerTrig(x.segment<3>(6)), input, extra);
+}
+
+StateVector Quadrotor::derivative(const StateVector& x, const EulerTrig& trig,
+                                  const PlantInput& input, const Vector6d& extra) const {
   const Eigen::Vector3d rates = x.segment<3>(9);
   const Eigen::Vector4d omega = x.segment<4>(12);
   const Eigen::Vector4d u = mixer_.controls_from_squared_speeds(omega.cwiseAbs2());

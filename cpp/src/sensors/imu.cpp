@@ -71,6 +71,11 @@ void Imu::reset(std::uint64_t seed) {
 }
 
 ImuMeasurement Imu::sample(const QuadrotorState& state, const StateVector& state_derivative) {
+  return sample(state, state_derivative, rotation_matrix(state.euler()));
+}
+
+ImuMeasurement Imu::sample(const QuadrotorState& state, const StateVector& state_derivative,
+                           const Eigen::Matrix3d& rotation) {
   // Bias random walk: sample 0 carries the constant bias, sample k has taken k steps.
   if (sample_count_ > 0) {
     accel_bias_ += accel_walk_std_ * normal3(accel_walk_);
@@ -78,7 +83,6 @@ ImuMeasurement Imu::sample(const QuadrotorState& state, const StateVector& state
   }
   ++sample_count_;
 
-  const Eigen::Matrix3d rotation = rotation_matrix(state.euler());
   Eigen::Vector3d specific_force_world = state_derivative.segment<3>(3);
   specific_force_world.z() += params_.gravity;
 

@@ -14,21 +14,6 @@
 
 namespace quadrobust {
 
-namespace {
-
-/// Theta'' from the true state and its derivative: d/dt (T(Theta) omega), by a central
-/// difference along (Theta', omega') (error ~1e-10, far below every signal of interest).
-Eigen::Vector3d euler_acceleration(const StateVector& x, const StateVector& dx) {
-  constexpr double h = 1e-6;
-  const Eigen::Vector3d e = x.segment<3>(6), w = x.segment<3>(9);
-  const Eigen::Vector3d de = dx.segment<3>(6), dw = dx.segment<3>(9);
-  const Eigen::Vector3d plus = EulerTrig(e + h * de).euler_rates(w + h * dw);
-  const Eigen::Vector3d minus = EulerTrig(e - h * de).euler_rates(w - h * dw);
-  return (plus - minus) / (2.0 * h);
-}
-
-}  // namespace
-
 SimulationLog simulate(const Scenario& sc) {
   const auto wall_start = std::chrono::steady_clock::now();
   sc.validate();
@@ -73,28 +58,29 @@ SimulationLog simulate(const Scenario& sc) {
     // 1-2. environment and sensors at t_k
     input.wind_velocity = wind.step();
     const Vector6d periodic_now = sc.periodic.evaluate(t);
-    const StateVector dx = plant.derivative(x.x, input, periodic_now);
-    const ImuMeasurement imu_sample = imu.sample(x, dx);
+    const EulerTrig true_trig(x.euler());  // shared by the derivative, IMU and truth terms
+    const StateVector dx = plant.derivative(x.x, true_trig, input, periodic_now);
+    const ImuMeasurement imu_sample = imu.sample(x, dx, true_trig.rotation());
     const Eigen::Vector3d measured_position = position_sensor.sample(x);
     // 3. estimate
     const StateEstimate& est = estimator.update(x, imu_sample, measured_position);
     // 4. reference and the true lumped disturbances
     const PositionReference ref = evaluate_reference(sc.reference, t);
-    const Eigen::Vector3d true_euler_rates = EulerTrig(x.euler()).euler_rates(x.body_rates());
+    const Eigen::Vector3d true_euler_rates = true_trig.euler_rates(x.body_rates());
     Vector6d true_disturbance;
     // The thrust realised over the last step acts along the body z axis of the attitude
     // the vehicle actually has, so that is where the nominal model puts it: the lumped
     // disturbance is then external forces and parameter error, not attitude-tracking lag.
-    Eigen::Vector3d nominal_acceleration_true = body_z_axis(x.euler()) * applied_specific_thrust;
+    Eigen::Vector3d nominal_acceleration_true = true_trig.body_z() * applied_specific_thrust;
     nominal_acceleration_true.z() -= g;
     true_disturbance.head<3>() = dx.segment<3>(3) - nominal_acceleration_true;
-    true_disturbance.tail<3>() = euler_acceleration(x.x, dx) -
+    true_disturbance.tail<3>() = true_trig.euler_accelerations(x.body_rates(), dx.segment<3>(9)) -
                                  applied_controls.tail<3>().cwiseQuotient(nominal_inertia) -
                                  attitude_coupling(true_euler_rates, nominal_inertia);
     // 5-6. position loop
     Vector6d estimate = Vector6d::Zero();
     if (position_dob) {
-      Eigen::Vector3d applied_mu = body_z_axis(est.euler) * applied_specific_thrust;
+      Eigen::Vector3d applied_mu = est.thrust_axis * applied_specific_thrust;
       applied_mu.z() -= g;
       estimate.head<3>() = position_dob->update(est.acceleration, applied_mu);
     } else if (sc.position_dob.mode == DobMode::oracle) {

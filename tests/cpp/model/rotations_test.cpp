@@ -62,3 +62,25 @@ TEST(Rotations, SkewGivesCrossProduct) {
 
 }  // namespace
 }  // namespace quadrobust
+
+namespace quadrobust {
+namespace {
+
+TEST(Rotations, EulerAccelerationsAgreeWithNumericalDerivative) {
+  // Along omega(t) = omega0 + t omega_dot and Theta(t) with Theta_dot = T omega, the
+  // Euler accelerations are d/dt (T(Theta) omega).
+  const Eigen::Vector3d omega(0.4, -0.7, 1.1), omega_dot(2.0, -1.5, 0.5);
+  for (const auto& e : kAngles) {
+    if (std::abs(e.y()) > 1.3) continue;  // keep away from the singularity for the difference
+    const EulerTrig trig(e);
+    const Eigen::Vector3d e_dot = trig.euler_rates(omega);
+    const double h = 1e-6;
+    const Eigen::Vector3d numeric =
+        (EulerTrig(e + h * e_dot).euler_rates(omega + h * omega_dot) -
+         EulerTrig(e - h * e_dot).euler_rates(omega - h * omega_dot)) / (2 * h);
+    EXPECT_LT((trig.euler_accelerations(omega, omega_dot) - numeric).norm(), 1e-7) << e.transpose();
+  }
+}
+
+}  // namespace
+}  // namespace quadrobust

@@ -47,6 +47,9 @@ class Quadrotor {
   /// input.disturbance (used for disturbances evaluated at the RK4 stage time).
   StateVector derivative(const StateVector& x, const PlantInput& input,
                          const Vector6d& extra_disturbance = Vector6d::Zero()) const;
+  /// As above with the trigonometry of x's Euler angles already computed (EulerTrig(x[6:9])).
+  StateVector derivative(const StateVector& x, const EulerTrig& trig, const PlantInput& input,
+                         const Vector6d& extra_disturbance) const;
 
   /// Aerodynamic force in the world frame [N] for the relative air velocity.
   Eigen::Vector3d drag_force(const StateVector& x, const Eigen::Vector3d& wind_velocity) const;

@@ -26,6 +26,19 @@ struct EulerTrig {
     const double a = sf * body_rates.y() + cf * body_rates.z();
     return {body_rates.x() + a * st / ct, cf * body_rates.y() - sf * body_rates.z(), a / ct};
   }
+  /// Euler accelerations d/dt (T(Theta) omega) = T omega_dot + T_dot omega, with
+  /// T_dot = dT/dphi phi_dot + dT/dtheta theta_dot written out (no numerical difference).
+  Eigen::Vector3d euler_accelerations(const Eigen::Vector3d& body_rates,
+                                      const Eigen::Vector3d& body_rate_derivatives) const {
+    const double q = body_rates.y(), r = body_rates.z();
+    const double a = sf * q + cf * r, b = cf * q - sf * r;
+    const double tt = st / ct;
+    const Eigen::Vector3d theta_dot = euler_rates(body_rates);
+    const Eigen::Vector3d t_dot_omega(theta_dot.x() * tt * b + theta_dot.y() * a / (ct * ct),
+                                      -theta_dot.x() * a,
+                                      theta_dot.x() * b / ct + theta_dot.y() * a * tt / ct);
+    return euler_rates(body_rate_derivatives) + t_dot_omega;
+  }
 };
 
 /// Body-to-world rotation R(Theta) of eq 3.6 (corrected), Theta = [phi, theta, psi].

@@ -130,6 +130,10 @@ class Imu {
   /// (only its world-acceleration entries 3..5 are used). Neither argument is changed;
   /// allocates nothing. Advances the noise generators and the bias random walks.
   ImuMeasurement sample(const QuadrotorState& state, const StateVector& state_derivative);
+  /// As above with the body-to-world rotation R(euler) already computed by the caller
+  /// (the simulator shares one per step). Allocates nothing.
+  ImuMeasurement sample(const QuadrotorState& state, const StateVector& state_derivative,
+                        const Eigen::Matrix3d& rotation);
 
   /// N consecutive samples, exactly as N calls of sample() (continues from the
   /// current generator and bias state). Rows of `states` and `state_derivatives`

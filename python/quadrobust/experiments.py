@@ -200,3 +200,51 @@ def thesis_table(table: str, seeds: Iterable[int] = range(3), duration: float | 
         data[f"thesis {name}"] = [THESIS_TABLES[table]["rows"][r][j] for r in rows]
     index = [f"{'RMS' if stat == 'rms' else 'Max'}({_LABELS[key]})" for stat, key in rows]
     return pd.DataFrame(data, index=index)
+
+
+def regime_map(preset_name: str = "hover", cutoffs: Iterable[float] = (5.0, 10.0, 20.0),
+               position_bandwidths: Iterable[float] = (1.0, 2.0, 3.0),
+               variants: Iterable[tuple[str, dict]] | None = None, seeds: Iterable[int] = range(1, 4),
+               duration: float | None = None, workers: int | None = None):
+    """Where each Q design helps and where it hurts: RMS e_X [m] (mean over seeds) for
+    every position-DOB cut-off g x position-loop bandwidth x variant, with the ratio
+    to the oracle at the same point. A diverged run shows as NaN.
+
+    Only the position DOB cut-off and the PID gains (triple pole at -bandwidth, see
+    :func:`quadrobust.set_position_bandwidth`) change; everything else is the preset's.
+    """
+    import pandas as pd
+
+    if variants is None:
+        variants = [("none", {"dob": "none"}), ("classical", {"dob": "classical"}),
+                    ("binomial k=2", {"dob": "binomial", "order": 2}),
+                    ("thesis N=5 2s=30", {"dob": "thesis", "n_bandpass": 5, "bandwidth": 30.0}),
+                    ("thesis N=5 2s=10", {"dob": "thesis", "n_bandpass": 5, "bandwidth": 10.0}),
+                    ("notch N=5 2s=20", {"dob": "notch", "n_bandpass": 5, "bandwidth": 20.0}),
+                    ("oracle", {"dob": "oracle"})]
+    variants, seeds = list(variants), list(seeds)
+    base = preset(preset_name)
+    if duration is not None:
+        base.duration = duration
+    keys, jobs = [], []
+    for g in cutoffs:
+        for w in position_bandwidths:
+            for label, kw in variants:
+                s = configure(base, cutoff=g, **kw)
+                pc = s.position_control
+                _core.set_position_bandwidth(pc, w)
+                s.position_control = pc
+                for seed in seeds:
+                    keys.append((g, w, label))
+                    jobs.append(with_seed(s, seed))
+    results = run_many(jobs, workers)
+    rows = {}
+    for key, r in zip(keys, results):
+        rows.setdefault(key, []).append(r["rms"]["x"])
+    frame = pd.DataFrame(
+        [{"cutoff": g, "position_bandwidth": w, "variant": label, "rms_x": float(np.mean(v)),
+          "rms_x_std": float(np.std(v))} for (g, w, label), v in rows.items()])
+    oracle = frame[frame.variant == "oracle"].set_index(["cutoff", "position_bandwidth"]).rms_x
+    frame["ratio_to_oracle"] = [r.rms_x / oracle[(r.cutoff, r.position_bandwidth)]
+                                for r in frame.itertuples()]
+    return frame

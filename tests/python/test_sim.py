@@ -141,3 +141,22 @@ def test_cli_bench_json(capsys):
 def test_cli_run_bad_arguments(args):
     done = subprocess.run([sys.executable, "-m", "quadrobust", *args], capture_output=True, text=True)
     assert done.returncode != 0 and "Traceback" not in done.stderr and "error" in done.stderr
+
+
+def test_thesis_table_has_our_columns_beside_the_thesis_numbers():
+    df = experiments.thesis_table("8.4", seeds=[1], duration=6.0)
+    assert len(df) == 12 and df.index[0] == "RMS(e_X m)"
+    assert {"no DOB mean", "classical DOB mean", "N=5 mean", "N=3 mean", "oracle mean",
+            "thesis DOB", "thesis 5 BPFs", "thesis 3 BPFs"} <= set(df.columns)
+    assert df.loc["RMS(e_X m)", "thesis DOB"] == 0.24
+    assert (df.filter(like="mean") >= 0).all().all()
+    with pytest.raises(ValueError, match="table"):
+        experiments.thesis_table("9.9")
+
+
+def test_regime_map_rows_and_oracle_ratio():
+    f = experiments.regime_map(cutoffs=[10.0], position_bandwidths=[2.0], seeds=[1], duration=6.0,
+                               variants=[("classical", {"dob": "classical"}), ("oracle", {"dob": "oracle"})])
+    assert len(f) == 2
+    assert f.loc[f.variant == "oracle", "ratio_to_oracle"].item() == pytest.approx(1.0)
+    assert f.loc[f.variant == "classical", "rms_x"].item() > 0

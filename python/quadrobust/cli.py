@@ -98,11 +98,11 @@ def _run(args: argparse.Namespace) -> dict:
 def _print_run(r: dict) -> None:
     print(f"quadrobust run {r['preset']} --dob {r['dob']} (seed {r['seed']}): {r['steps']} steps "
           f"in {r['wall_seconds']:.3f} s, status: {r['status']}")
-    print("          " + "".join(f"{k:>9}" for k in ("x m", "y m", "z m", "phi deg", "theta deg",
-                                                      "psi deg")))
+    print("        " + "".join(f"{k:>11}" for k in ("x m", "y m", "z m", "phi deg", "theta deg",
+                                                    "psi deg")))
     for stat in ("rms", "max"):
-        print(f"  {stat.upper():>6}  " + "".join(f"{r[stat][k]:9.4f}" for k in
-                                                 ("x", "y", "z", "phi", "theta", "psi")))
+        print(f"  {stat.upper():>4}  " + "".join(f"{r[stat][k]:11.4f}" for k in
+                                               ("x", "y", "z", "phi", "theta", "psi")))
     print(f"  X-Y area while hovering: hull {r['xy_hull_area']:.4f} m^2, "
           f"95 % ellipse {r['xy_ellipse_area']:.4f} m^2")
 

@@ -5,6 +5,7 @@
 #include <string>
 #include <utility>
 
+#include "quadrobust/common/fast_sincos.hpp"
 #include "quadrobust/common/validation.hpp"
 
 namespace quadrobust {
@@ -15,21 +16,30 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr const char* kOwner = "PeriodicDisturbance";
 
 /// sum_j (sin_coeff[j] sin((j+1) theta) + cos_coeff[j] cos((j+1) theta)) from one
-/// sin/cos of theta and the rotation e^{i (j+1) theta} = e^{i j theta} e^{i theta}.
+/// sin/cos of theta. The harmonics are generated as two interleaved chains, odd
+/// (1, 3, 5, ...) and even (2, 4, ...), each advanced by the rotation e^{2 i theta}:
+/// the same recurrence as one chain stepping by e^{i theta}, but with two independent
+/// dependency chains the CPU can overlap (it is on the simulator's hot path).
 double harmonic_sum(double theta, const double* sin_coeff, const double* cos_coeff,
                     std::size_t count) {
-  const double s1 = std::sin(theta);
-  const double c1 = std::cos(theta);
-  double s = s1;
-  double c = c1;
-  double acc = 0.0;
-  for (std::size_t j = 0; j < count; ++j) {
-    acc += sin_coeff[j] * s + cos_coeff[j] * c;
-    const double s_next = s * c1 + c * s1;
-    c = c * c1 - s * s1;
-    s = s_next;
+  double s1, c1;
+  fast_sincos(theta, s1, c1);
+  const double s2 = 2.0 * s1 * c1, c2 = c1 * c1 - s1 * s1;  // e^{2 i theta}
+  double so = s1, co = c1;  // harmonic 1, 3, 5, ...
+  double se = s2, ce = c2;  // harmonic 2, 4, 6, ...
+  double acc_odd = 0.0, acc_even = 0.0;
+  std::size_t j = 0;
+  for (; j + 1 < count; j += 2) {
+    acc_odd += sin_coeff[j] * so + cos_coeff[j] * co;
+    acc_even += sin_coeff[j + 1] * se + cos_coeff[j + 1] * ce;
+    const double so_next = so * c2 + co * s2, se_next = se * c2 + ce * s2;
+    co = co * c2 - so * s2;
+    ce = ce * c2 - se * s2;
+    so = so_next;
+    se = se_next;
   }
-  return acc;
+  if (j < count) acc_odd += sin_coeff[j] * so + cos_coeff[j] * co;
+  return acc_odd + acc_even;
 }
 
 void require_channel(int channel) {

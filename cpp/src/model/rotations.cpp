@@ -2,11 +2,15 @@
 
 #include <cmath>
 
+#include "quadrobust/common/fast_sincos.hpp"
+
 namespace quadrobust {
 
-EulerTrig::EulerTrig(const Eigen::Vector3d& euler)
-    : cf(std::cos(euler.x())), sf(std::sin(euler.x())), ct(std::cos(euler.y())),
-      st(std::sin(euler.y())), cp(std::cos(euler.z())), sp(std::sin(euler.z())) {}
+EulerTrig::EulerTrig(const Eigen::Vector3d& euler) {
+  fast_sincos(euler.x(), sf, cf);
+  fast_sincos(euler.y(), st, ct);
+  fast_sincos(euler.z(), sp, cp);
+}
 
 Eigen::Matrix3d EulerTrig::rotation() const {
   Eigen::Matrix3d r;

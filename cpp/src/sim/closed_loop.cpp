@@ -53,11 +53,13 @@ SimulationLog simulate(const Scenario& sc) {
 
   SimulationLog log;
   log.allocate(n);
+  Vector6d periodic_next = sc.periodic.evaluate(0.0);
   for (long k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * dt;
     // 1-2. environment and sensors at t_k
     input.wind_velocity = wind.step();
-    const Vector6d periodic_now = sc.periodic.evaluate(t);
+    const Vector6d periodic_now = periodic_next;
+    periodic_next = sc.periodic.evaluate(t + dt);  // also the next step's "now"
     const EulerTrig true_trig(x.euler());  // shared by the derivative, IMU and truth terms
     const StateVector dx = plant.derivative(x.x, true_trig, input, periodic_now);
     const ImuMeasurement imu_sample = imu.sample(x, dx, true_trig.rotation());
@@ -124,10 +126,17 @@ SimulationLog simulate(const Scenario& sc) {
     log.steps = k + 1;
 
     // 10. plant over [t_k, t_k+1]
-    x = plant.step(x, input, t, dt, sc.substeps, [&](double time) {
-      return time == t ? periodic_now : sc.periodic.evaluate(time);
-    });
-    const double t_next = t + dt;
+    // The trigonometry of x is true_trig's; D(t) at the step's ends is known.
+    const double t_end = t + dt;
+    x = plant.step(
+        x, input, t, dt, sc.substeps,
+        [&](double time) {
+          if (time == t) return periodic_now;
+          if (time == t_end) return periodic_next;
+          return sc.periodic.evaluate(time);
+        },
+        &true_trig);
+    const double t_next = t_end;
     std::string problem = state_problem(x);
     if (problem.empty()) {
       const double error = (x.position() - evaluate_reference(sc.reference, t_next).position).norm();

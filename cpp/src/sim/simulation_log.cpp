@@ -2,32 +2,37 @@
 
 namespace quadrobust {
 
+namespace {
+
+/// Calls f(series, columns) for every per-step series of the log, so allocate() and
+/// truncate() cannot disagree about which series exist.
+template <typename F>
+void for_each_series(SimulationLog& log, F&& f) {
+  for (RowMatrix<3>* m : {&log.position, &log.reference_position, &log.velocity,
+                          &log.reference_velocity, &log.euler, &log.euler_reference,
+                          &log.body_rates}) {
+    f(*m, 3);
+  }
+  f(log.controls, 4);
+  f(log.rotor_speeds, 4);
+  f(log.disturbance, 6);
+  f(log.disturbance_estimate, 6);
+}
+
+}  // namespace
+
 void SimulationLog::allocate(long n) {
   time.resize(n);
-  for (RowMatrix<3>* m : {&position, &reference_position, &velocity, &reference_velocity, &euler,
-                          &euler_reference, &body_rates}) {
-    m->resize(n, 3);
-  }
-  controls.resize(n, 4);
-  rotor_speeds.resize(n, 4);
-  disturbance.resize(n, 6);
-  disturbance_estimate.resize(n, 6);
   status.resize(n);
+  for_each_series(*this, [n](auto& m, int cols) { m.resize(n, cols); });
   steps = 0;
 }
 
 void SimulationLog::truncate() {
   const long n = steps;
   time.conservativeResize(n);
-  for (RowMatrix<3>* m : {&position, &reference_position, &velocity, &reference_velocity, &euler,
-                          &euler_reference, &body_rates}) {
-    m->conservativeResize(n, 3);
-  }
-  controls.conservativeResize(n, 4);
-  rotor_speeds.conservativeResize(n, 4);
-  disturbance.conservativeResize(n, 6);
-  disturbance_estimate.conservativeResize(n, 6);
   status.conservativeResize(n);
+  for_each_series(*this, [n](auto& m, int cols) { m.conservativeResize(n, cols); });
 }
 
 }  // namespace quadrobust

@@ -12,9 +12,13 @@
 
 namespace quadrobust {
 
+//
+// `first_derivative`, if given, is f(x, u(t)) already computed by the caller (the
+// simulator evaluates the plant at the step start anyway); it replaces the first
+// stage of the first sub-step.
 template <typename Vector, typename Derivative, typename Forcing>
 Vector rk4_integrate(Derivative&& f, Forcing&& u, double t, const Vector& x, double dt,
-                     int substeps) {
+                     int substeps, const Vector* first_derivative = nullptr) {
   const double h = dt / substeps;
   Vector y = x;
   auto u_start = u(t);
@@ -22,7 +26,7 @@ Vector rk4_integrate(Derivative&& f, Forcing&& u, double t, const Vector& x, dou
     const double t_i = t + i * h;
     const auto u_mid = u(t_i + 0.5 * h);
     const auto u_end = u(t_i + h);
-    const Vector k1 = f(y, u_start);
+    const Vector k1 = (i == 0 && first_derivative) ? *first_derivative : f(y, u_start);
     const Vector k2 = f(Vector(y + (0.5 * h) * k1), u_mid);
     const Vector k3 = f(Vector(y + (0.5 * h) * k2), u_mid);
     const Vector k4 = f(Vector(y + h * k3), u_end);

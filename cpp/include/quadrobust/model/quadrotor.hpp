@@ -72,11 +72,21 @@ class Quadrotor {
   template <typename ExtraDisturbance>
   QuadrotorState step(const QuadrotorState& state, const PlantInput& input, double t, double dt,
                       int substeps, ExtraDisturbance&& extra) const {
+    return step(state, input, t, dt, substeps, extra, nullptr);
+  }
+
+  /// As above; `trig` (if not null) is EulerTrig of state's Euler angles, already computed
+  /// by the caller, and saves the first stage's trigonometry.
+  template <typename ExtraDisturbance>
+  QuadrotorState step(const QuadrotorState& state, const PlantInput& input, double t, double dt,
+                      int substeps, ExtraDisturbance&& extra, const EulerTrig* trig) const {
     check_step(dt, substeps);
     StateVector x0 = state.x;
     if (params_.motor_time_constant == 0.0) x0.segment<4>(12) = input.rotor_speed_command;
     auto f = [&](const StateVector& x, const Vector6d& d) { return derivative(x, input, d); };
-    return QuadrotorState{rk4_integrate(f, extra, t, x0, dt, substeps)};
+    if (trig == nullptr) return QuadrotorState{rk4_integrate(f, extra, t, x0, dt, substeps)};
+    const StateVector k1 = derivative(x0, *trig, input, extra(t));
+    return QuadrotorState{rk4_integrate(f, extra, t, x0, dt, substeps, &k1)};
   }
 
   /// Hover equilibrium at `position` with yaw `yaw`: level, at rest, rotors at hover speed.

@@ -28,11 +28,15 @@ Vector6d Quadrotor::external_accelerations(const StateVector& x, const EulerTrig
   const Eigen::Vector3d force = drag_force(x, input.wind_velocity);
   d.head<3>() += force / params_.mass;
   if (params_.center_of_pressure_height != 0.0) {
-    // r_cp = [0, 0, h] in the body frame; torque = r_cp x (R^T F).
-    const Eigen::Vector3d force_body = trig.rotation().transpose() * force;
+    // r_cp = [0, 0, h] in the body frame; torque = r_cp x (R^T F) needs only the body x
+    // and y components of F: the first two columns of R dotted with F.
+    const double cf = trig.cf, sf = trig.sf, ct = trig.ct, st = trig.st, cp = trig.cp, sp = trig.sp;
+    const double force_body_x = cp * ct * force.x() + sp * ct * force.y() - st * force.z();
+    const double force_body_y = (cp * st * sf - sp * cf) * force.x() +
+                                (sp * st * sf + cp * cf) * force.y() + ct * sf * force.z();
     const double h = params_.center_of_pressure_height;
-    d(3) += -h * force_body.y() * inv_inertia_.x();
-    d(4) += h * force_body.x() * inv_inertia_.y();
+    d(3) += -h * force_body_y * inv_inertia_.x();
+    d(4) += h * force_body_x * inv_inertia_.y();
   }
   return d;
 }

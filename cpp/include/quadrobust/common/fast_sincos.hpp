@@ -24,7 +24,11 @@ inline void fast_sincos(double x, double& sin_x, double& cos_x) {
   constexpr double kPio2Part1 = 1.57079632673412561417e+00;   // first 33 bits of pi/2
   constexpr double kPio2Part2 = 6.07710050630396597660e-11;   // next 33 bits
   constexpr double kPio2Part3 = 2.02226624879595063154e-21;   // pi/2 - part1 - part2
-  const double k = std::nearbyint(x * kTwoOverPi);
+  // Round x 2/pi to the nearest integer by adding and subtracting 1.5 * 2^52 (exact for
+  // |x 2/pi| < 2^51): std::nearbyint is a library call on baseline x86-64 (no SSE4.1).
+  constexpr double kRoundMagic = 6755399441055744.0;
+  const double shifted = x * kTwoOverPi + kRoundMagic;  // IEEE: not reassociated without -ffast-math
+  const double k = shifted - kRoundMagic;
   const double r = ((x - k * kPio2Part1) - k * kPio2Part2) - k * kPio2Part3;
   const double r2 = r * r;
   // sin r = r (1 - r^2/3! + r^4/5! - ... - r^14/15!), cos r = 1 - r^2/2! + ... + r^16/16!

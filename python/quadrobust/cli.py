@@ -149,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="closed-loop steps per second of the hover preset (N = 5)")
     bench.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run")
-    bench.add_argument("--repeat", type=int, default=5, help="runs; the best is reported")
+    bench.add_argument("--repeat", type=int, default=10, help="runs; the best is reported (default 10)")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 

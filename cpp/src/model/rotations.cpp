@@ -12,6 +12,35 @@ EulerTrig::EulerTrig(const Eigen::Vector3d& euler) {
   fast_sincos(euler.z(), sp, cp);
 }
 
+namespace {
+
+/// sin and cos of a small angle d (|d| <= 0.05): Taylor to d^7 and d^8.
+inline void small_sincos(double d, double& s, double& c) {
+  const double d2 = d * d;
+  s = d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0))));
+  c = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 * (1.0 / 40320.0))));
+}
+
+inline void add_angle(double& s, double& c, double d) {
+  double sd, cd;
+  small_sincos(d, sd, cd);
+  const double s_new = s * cd + c * sd;
+  c = c * cd - s * sd;
+  s = s_new;
+}
+
+}  // namespace
+
+EulerTrig EulerTrig::shifted(const Eigen::Vector3d& euler, const Eigen::Vector3d& delta) const {
+  constexpr double kSmall = 0.05;
+  if (!(delta.cwiseAbs().maxCoeff() <= kSmall)) return EulerTrig(euler + delta);
+  EulerTrig t = *this;
+  add_angle(t.sf, t.cf, delta.x());
+  add_angle(t.st, t.ct, delta.y());
+  add_angle(t.sp, t.cp, delta.z());
+  return t;
+}
+
 Eigen::Matrix3d EulerTrig::rotation() const {
   Eigen::Matrix3d r;
   r << cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf,

@@ -84,3 +84,22 @@ TEST(Rotations, EulerAccelerationsAgreeWithNumericalDerivative) {
 
 }  // namespace
 }  // namespace quadrobust
+
+namespace quadrobust {
+namespace {
+
+TEST(Rotations, ShiftedTrigEqualsFreshTrig) {
+  const Eigen::Vector3d deltas[] = {{1e-4, -3e-3, 2e-3}, {0.049, -0.05, 0.0}, {0.2, 0.0, -0.3}};
+  for (const auto& e : kAngles) {
+    const EulerTrig base(e);
+    for (const auto& d : deltas) {
+      const EulerTrig a = base.shifted(e, d), b(e + d);
+      for (double diff : {a.sf - b.sf, a.cf - b.cf, a.st - b.st, a.ct - b.ct, a.sp - b.sp, a.cp - b.cp}) {
+        EXPECT_LT(std::abs(diff), 4e-16) << e.transpose() << " / " << d.transpose();
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace quadrobust

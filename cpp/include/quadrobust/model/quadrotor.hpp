@@ -83,9 +83,13 @@ class Quadrotor {
     check_step(dt, substeps);
     StateVector x0 = state.x;
     if (params_.motor_time_constant == 0.0) x0.segment<4>(12) = input.rotor_speed_command;
-    auto f = [&](const StateVector& x, const Vector6d& d) { return derivative(x, input, d); };
-    if (trig == nullptr) return QuadrotorState{rk4_integrate(f, extra, t, x0, dt, substeps)};
-    const StateVector k1 = derivative(x0, *trig, input, extra(t));
+    // Every stage's trigonometry from the step start's by angle addition (EulerTrig::shifted).
+    const Eigen::Vector3d euler0 = x0.segment<3>(6);
+    const EulerTrig base = trig ? *trig : EulerTrig(euler0);
+    auto f = [&](const StateVector& x, const Vector6d& d) {
+      return derivative(x, base.shifted(euler0, x.segment<3>(6) - euler0), input, d);
+    };
+    const StateVector k1 = derivative(x0, base, input, extra(t));
     return QuadrotorState{rk4_integrate(f, extra, t, x0, dt, substeps, &k1)};
   }
 

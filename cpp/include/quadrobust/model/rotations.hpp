@@ -17,6 +17,12 @@ namespace quadrobust {
 struct EulerTrig {
   double cf, sf, ct, st, cp, sp;  ///< cos/sin of phi, theta, psi
   explicit EulerTrig(const Eigen::Vector3d& euler);
+  /// The trigonometry of euler + delta from this one by the angle-addition formulas,
+  /// with sin/cos of each small delta from their Taylor series: cheaper than three new
+  /// sincos, and exact to rounding for |delta| <= 0.05 rad (truncation < 1e-17); larger
+  /// deltas are computed afresh. The RK4 stages of one step differ from the step's start
+  /// by about omega dt / 2, a few milliradians.
+  EulerTrig shifted(const Eigen::Vector3d& euler, const Eigen::Vector3d& delta) const;
   /// R(Theta), body -> world.
   Eigen::Matrix3d rotation() const;
   /// Third column of R: the thrust direction in the world frame.

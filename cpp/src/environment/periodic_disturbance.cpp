@@ -15,15 +15,13 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr const char* kOwner = "PeriodicDisturbance";
 
-/// sum_j (sin_coeff[j] sin((j+1) theta) + cos_coeff[j] cos((j+1) theta)) from one
-/// sin/cos of theta. The harmonics are generated as two interleaved chains, odd
-/// (1, 3, 5, ...) and even (2, 4, ...), each advanced by the rotation e^{2 i theta}:
-/// the same recurrence as one chain stepping by e^{i theta}, but with two independent
-/// dependency chains the CPU can overlap (it is on the simulator's hot path).
-double harmonic_sum(double theta, const double* sin_coeff, const double* cos_coeff,
+/// sum_j (sin_coeff[j] sin((j+1) theta) + cos_coeff[j] cos((j+1) theta)) from
+/// s1 = sin(theta), c1 = cos(theta). The harmonics are generated as two interleaved
+/// chains, odd (1, 3, 5, ...) and even (2, 4, ...), each advanced by the rotation
+/// e^{2 i theta}: the same recurrence as one chain stepping by e^{i theta}, but with two
+/// independent dependency chains the CPU can overlap (it is on the simulator's hot path).
+double harmonic_sum(double s1, double c1, const double* sin_coeff, const double* cos_coeff,
                     std::size_t count) {
-  double s1, c1;
-  fast_sincos(theta, s1, c1);
   const double s2 = 2.0 * s1 * c1, c2 = c1 * c1 - s1 * s1;  // e^{2 i theta}
   double so = s1, co = c1;  // harmonic 1, 3, 5, ...
   double se = s2, ce = c2;  // harmonic 2, 4, 6, ...
@@ -150,8 +148,23 @@ Vector6d PeriodicDisturbance::evaluate(double t) const {
   Vector6d d = offset_;
   for (std::size_t k = 0; k < compiled_.size(); ++k) {
     const Compiled& s = compiled_[k];
-    const double value = harmonic_sum(s.fundamental * t, sin_coeff_.data() + s.begin,
+    double s1, c1;
+    fast_sincos(s.fundamental * t, s1, c1);
+    const double value = harmonic_sum(s1, c1, sin_coeff_.data() + s.begin,
                                       cos_coeff_.data() + s.begin, s.count);
+    d += gains_.col(static_cast<Eigen::Index>(k)) * value;
+  }
+  return d;
+}
+
+Vector6d PeriodicDisturbance::evaluate_at_phases(const double* sin_fundamental,
+                                                 const double* cos_fundamental) const {
+  Vector6d d = offset_;
+  for (std::size_t k = 0; k < compiled_.size(); ++k) {
+    const Compiled& s = compiled_[k];
+    const double value = harmonic_sum(sin_fundamental[k], cos_fundamental[k],
+                                      sin_coeff_.data() + s.begin, cos_coeff_.data() + s.begin,
+                                      s.count);
     d += gains_.col(static_cast<Eigen::Index>(k)) * value;
   }
   return d;

@@ -1,11 +1,14 @@
 #include "quadrobust/sim/closed_loop.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <optional>
+#include <vector>
 
 #include "quadrobust/common/validation.hpp"
 #include "quadrobust/control/sliding_mode_attitude.hpp"
+#include "quadrobust/environment/periodic_sampler.hpp"
 #include "quadrobust/model/quadrotor.hpp"
 #include "quadrobust/model/rotations.hpp"
 #include "quadrobust/model/state_check.hpp"
@@ -53,13 +56,15 @@ SimulationLog simulate(const Scenario& sc) {
 
   SimulationLog log;
   log.allocate(n);
-  Vector6d periodic_next = sc.periodic.evaluate(0.0);
+  // D(t) on the grid of RK4 stage times, spacing h/2 = dt / (2 substeps).
+  const double half_stage = dt / (2.0 * sc.substeps);
+  PeriodicSampler periodic(sc.periodic, half_stage);
+  std::vector<Vector6d> stage_disturbance(static_cast<std::size_t>(2 * sc.substeps + 1));
   for (long k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * dt;
     // 1-2. environment and sensors at t_k
     input.wind_velocity = wind.step();
-    const Vector6d periodic_now = periodic_next;
-    periodic_next = sc.periodic.evaluate(t + dt);  // also the next step's "now"
+    const Vector6d periodic_now = periodic.value();  // grid point 2 S k
     const EulerTrig true_trig(x.euler());  // shared by the derivative, IMU and truth terms
     const StateVector dx = plant.derivative(x.x, true_trig, input, periodic_now);
     const ImuMeasurement imu_sample = imu.sample(x, dx, true_trig.rotation());
@@ -126,14 +131,16 @@ SimulationLog simulate(const Scenario& sc) {
     log.steps = k + 1;
 
     // 10. plant over [t_k, t_k+1]
-    // The trigonometry of x is true_trig's; D(t) at the step's ends is known.
+    // D(t) at this step's RK4 stage times t + j h/2 (j = 0..2S) from the grid sampler;
+    // the trigonometry of x is true_trig's.
     const double t_end = t + dt;
+    stage_disturbance[0] = periodic_now;
+    for (int j = 1; j <= 2 * sc.substeps; ++j) stage_disturbance[static_cast<std::size_t>(j)] = periodic.advance();
     x = plant.step(
         x, input, t, dt, sc.substeps,
         [&](double time) {
-          if (time == t) return periodic_now;
-          if (time == t_end) return periodic_next;
-          return sc.periodic.evaluate(time);
+          const long j = std::lround((time - t) / half_stage);
+          return stage_disturbance[static_cast<std::size_t>(std::clamp(j, 0L, 2L * sc.substeps))];
         },
         &true_trig);
     const double t_next = t_end;

@@ -97,6 +97,11 @@ class PeriodicDisturbance {
   bool operator==(const PeriodicDisturbance& other) const;
   bool operator!=(const PeriodicDisturbance& other) const { return !(*this == other); }
 
+  /// D at the time where series k's fundamental phase w0_k t has sine sin_fundamental[k]
+  /// and cosine cos_fundamental[k] (one pair per series, in series() order): evaluate()
+  /// without its sincos, for callers that advance the phases themselves (PeriodicSampler).
+  Vector6d evaluate_at_phases(const double* sin_fundamental, const double* cos_fundamental) const;
+
   const std::vector<HarmonicSeries>& series() const { return series_; }
   const GainMatrix& gains() const { return gains_; }
   const Vector6d& offset() const { return offset_; }

@@ -133,9 +133,11 @@ SimulationLog simulate(const Scenario& sc) {
     // 10. plant over [t_k, t_k+1]
     // D(t) at this step's RK4 stage times t + j h/2 (j = 0..2S) from the grid sampler;
     // the trigonometry of x is true_trig's.
-    const double t_end = t + dt;
+    const double t_next = t + dt;
     stage_disturbance[0] = periodic_now;
-    for (int j = 1; j <= 2 * sc.substeps; ++j) stage_disturbance[static_cast<std::size_t>(j)] = periodic.advance();
+    for (int j = 1; j <= 2 * sc.substeps; ++j) {
+      stage_disturbance[static_cast<std::size_t>(j)] = periodic.advance();
+    }
     x = plant.step(
         x, input, t, dt, sc.substeps,
         [&](double time) {
@@ -143,7 +145,6 @@ SimulationLog simulate(const Scenario& sc) {
           return stage_disturbance[static_cast<std::size_t>(std::clamp(j, 0L, 2L * sc.substeps))];
         },
         &true_trig);
-    const double t_next = t_end;
     std::string problem = state_problem(x);
     if (problem.empty()) {
       const double error = (x.position() - evaluate_reference(sc.reference, t_next).position).norm();

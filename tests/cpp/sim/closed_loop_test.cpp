@@ -100,6 +100,21 @@ TEST(ClosedLoop, SameSeedSameLogOtherSeedDiffers) {
   EXPECT_NE(a.position, c.position);
 }
 
+TEST(ClosedLoop, PlantSubstepsChangeTheFlightOnlyByIntegrationError) {
+  // Same noise (the sensors sample at the control rate), finer plant integration: the
+  // periodic disturbance is then taken at twice as many stage times from the sampler.
+  Scenario s = Scenario::hover();
+  s.duration = 5.0;
+  const SimulationLog one = simulate(s);
+  s.substeps = 2;
+  const SimulationLog two = simulate(s);
+  ASSERT_FALSE(one.diverged || two.diverged);
+  const double difference = (one.position - two.position).cwiseAbs().maxCoeff();
+  RecordProperty("max_position_difference", std::to_string(difference));
+  EXPECT_LT(difference, 1e-4);
+  EXPECT_GT(difference, 0.0);  // the sub-steps did change something
+}
+
 TEST(ClosedLoop, DivergenceIsReportedNotThrown) {
   Scenario s = quiet_hover();
   Vector6d offset = Vector6d::Zero();

@@ -147,7 +147,60 @@ void define_sim(py::module_& m) {
       .def_readonly("message", &SimulationLog::message, "'ok' or why the run stopped")
       .def_readonly("wall_seconds", &SimulationLog::wall_seconds, "time the run took [s]")
       .def("metrics", &compute_metrics, py::arg("window_start") = kDefaultMetricsStart,
-           "RunMetrics over t >= window_start (default 5 s: leaves out the start-up transient).");
+           "RunMetrics over t >= window_start (default 5 s: leaves out the start-up transient).")
+      .def(py::pickle(
+          [](const SimulationLog& log) {
+            py::dict d;
+            d["time"] = log.time;
+            d["position"] = log.position;
+            d["reference_position"] = log.reference_position;
+            d["velocity"] = log.velocity;
+            d["reference_velocity"] = log.reference_velocity;
+            d["euler"] = log.euler;
+            d["euler_reference"] = log.euler_reference;
+            d["body_rates"] = log.body_rates;
+            d["controls"] = log.controls;
+            d["rotor_speeds"] = log.rotor_speeds;
+            d["disturbance"] = log.disturbance;
+            d["disturbance_estimate"] = log.disturbance_estimate;
+            d["status"] = log.status;
+            d["steps"] = log.steps;
+            d["diverged"] = log.diverged;
+            d["divergence_time"] = log.divergence_time;
+            d["message"] = log.message;
+            d["wall_seconds"] = log.wall_seconds;
+            return d;
+          },
+          [](const py::dict& d) {
+            SimulationLog log;
+            log.steps = d["steps"].cast<long>();
+            log.time = d["time"].cast<Eigen::VectorXd>();
+            log.position = d["position"].cast<RowMatrix<3>>();
+            log.reference_position = d["reference_position"].cast<RowMatrix<3>>();
+            log.velocity = d["velocity"].cast<RowMatrix<3>>();
+            log.reference_velocity = d["reference_velocity"].cast<RowMatrix<3>>();
+            log.euler = d["euler"].cast<RowMatrix<3>>();
+            log.euler_reference = d["euler_reference"].cast<RowMatrix<3>>();
+            log.body_rates = d["body_rates"].cast<RowMatrix<3>>();
+            log.controls = d["controls"].cast<RowMatrix<4>>();
+            log.rotor_speeds = d["rotor_speeds"].cast<RowMatrix<4>>();
+            log.disturbance = d["disturbance"].cast<RowMatrix<6>>();
+            log.disturbance_estimate = d["disturbance_estimate"].cast<RowMatrix<6>>();
+            log.status = d["status"].cast<Eigen::VectorXi>();
+            log.diverged = d["diverged"].cast<bool>();
+            log.divergence_time = d["divergence_time"].cast<double>();
+            log.message = d["message"].cast<std::string>();
+            log.wall_seconds = d["wall_seconds"].cast<double>();
+            for (Eigen::Index rows : {log.time.size(), log.position.rows(), log.controls.rows(),
+                                      log.disturbance.rows(), log.status.size()}) {
+              if (rows != log.steps) {
+                throw py::value_error("SimulationLog state: every series must have steps (" +
+                                      std::to_string(log.steps) + ") rows, one has " +
+                                      std::to_string(rows));
+              }
+            }
+            return log;
+          }));
 
   m.def("simulate", &simulate, py::arg("scenario"), py::call_guard<py::gil_scoped_release>(),
         "Run the scenario to its end (or to divergence) entirely in C++, GIL released.");

@@ -8,6 +8,7 @@ angles ZYX ``[phi, theta, psi]``.
 from ._core import *  # noqa: F401,F403
 from ._core import __doc__ as _core_doc  # noqa: F401
 
+from .results import RunResult, run  # noqa: E402,F401
 from .sweep import sweep  # noqa: E402,F401
 
 __version__ = "0.1.0"

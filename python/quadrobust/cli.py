@@ -90,7 +90,7 @@ def _run(args: argparse.Namespace) -> dict:
     if args.duration is not None:
         scenario.duration = args.duration
     scenario.validate()
-    report = experiments.run(scenario, window_start=min(5.0, 0.25 * scenario.duration))
+    report = experiments.run_summary(scenario, window_start=min(5.0, 0.25 * scenario.duration))
     report.update(preset=args.preset, dob=args.dob, seed=args.seed)
     return report
 

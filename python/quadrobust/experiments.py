@@ -89,8 +89,8 @@ def configure(scenario: _core.Scenario, dob: str = "thesis", *, n_bandpass: int 
     return s
 
 
-def run(scenario: _core.Scenario, window_start: float = 5.0) -> dict:
-    """Run one scenario; return ``{'rms', 'max', 'xy_hull_area', 'status', 'steps', 'wall_seconds'}``."""
+def run_summary(scenario: _core.Scenario, window_start: float = 5.0) -> dict:
+    """Run one scenario; return its :func:`summarize` dict (for the full log use quadrobust.run)."""
     log = _core.simulate(scenario)
     return summarize(log, window_start)
 
@@ -113,7 +113,7 @@ def run_many(scenarios: Iterable[_core.Scenario], workers: int | None = None,
     """Run scenarios on a thread pool (the C++ runs release the GIL); results in input order."""
     scenarios = list(scenarios)
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(lambda s: run(s, window_start), scenarios))
+        return list(pool.map(lambda s: run_summary(s, window_start), scenarios))
 
 
 def with_seed(scenario: _core.Scenario, seed: int) -> _core.Scenario:

@@ -16,7 +16,7 @@ from concurrent.futures import Executor, ThreadPoolExecutor
 from typing import Any, Iterable, Mapping
 
 from . import _core
-from .experiments import summarize
+from .experiments import run_summary
 
 __all__ = ["sweep", "expand_grid", "set_path", "get_path"]
 
@@ -88,10 +88,6 @@ def expand_grid(grid: Mapping[str, Iterable[Any]]) -> list[dict[str, Any]]:
     return [dict(zip(keys, combo)) for combo in itertools.product(*values)]
 
 
-def _run_job(scenario: _core.Scenario, window_start: float) -> dict:
-    return summarize(_core.simulate(scenario), window_start)
-
-
 def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
           seeds: Iterable[int] = (1,), executor: Executor | None = None,
           window_start: float = 5.0, progress: bool = False):
@@ -140,7 +136,7 @@ def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
     pool = ThreadPoolExecutor(max_workers=os.cpu_count() or 1) if own else executor
     rows: list[dict] = []
     interrupted = False
-    futures = [pool.submit(_run_job, job, window_start) for job in jobs]
+    futures = [pool.submit(run_summary, job, window_start) for job in jobs]
     bar = None
     if progress:
         try:

@@ -29,12 +29,23 @@ void SlidingModeParams::validate() const {
   require_positive(kOwner, "nominal_inertia", nominal_inertia);
 }
 
-double signed_power(double e, double eta) {
-  const double m = std::pow(std::abs(e), eta);
-  return e < 0.0 ? -m : m;
+void signed_power_and_derivative(double e, double eta, double& value, double& derivative) {
+  const double power = std::pow(std::abs(e), eta - 1.0);  // |e|^eta sgn e = e |e|^(eta-1)
+  value = e * power;
+  derivative = eta * power;
 }
 
-double signed_power_derivative(double e, double eta) { return eta * std::pow(std::abs(e), eta - 1.0); }
+double signed_power(double e, double eta) {
+  double value, derivative;
+  signed_power_and_derivative(e, eta, value, derivative);
+  return value;
+}
+
+double signed_power_derivative(double e, double eta) {
+  double value, derivative;
+  signed_power_and_derivative(e, eta, value, derivative);
+  return derivative;
+}
 
 double switching_function(double s, double boundary_layer) {
   if (boundary_layer > 0.0) return std::clamp(s / boundary_layer, -1.0, 1.0);
@@ -79,11 +90,11 @@ SlidingModeOutput SlidingModeAttitudeController::update(const AttitudeReference&
   out.gamma = attitude_coupling(euler_rates, p.nominal_inertia);
   for (int i = 0; i < 3; ++i) {
     const double e = out.error(i);
-    // |e|^(eta-1) once (pow is the costliest call of the step): |e|^eta sgn e = e |e|^(eta-1).
-    const double power = std::pow(std::abs(e), p.eta(i) - 1.0);
-    const double s = e_dot(i) + p.alpha(i) * integral_(i) + p.upsilon(i) * e * power;
+    double power_term, power_slope;
+    signed_power_and_derivative(e, p.eta(i), power_term, power_slope);
+    const double s = e_dot(i) + p.alpha(i) * integral_(i) + p.upsilon(i) * power_term;
     const double command = reference.acceleration(i) - out.gamma(i) + p.alpha(i) * e +
-                           p.upsilon(i) * p.eta(i) * power * e_dot(i) +
+                           p.upsilon(i) * power_slope * e_dot(i) +
                            p.k_d(i) * s + p.k_switch(i) * switching_function(s, p.boundary_layer) -
                            disturbance_estimate(i);
     out.sliding_variable(i) = s;

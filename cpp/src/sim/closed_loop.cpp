@@ -60,6 +60,7 @@ SimulationLog simulate(const Scenario& sc) {
   const double half_stage = dt / (2.0 * sc.substeps);
   PeriodicSampler periodic(sc.periodic, half_stage);
   std::vector<Vector6d> stage_disturbance(static_cast<std::size_t>(2 * sc.substeps + 1));
+  PositionReference next_reference = ref0;
   for (long k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * dt;
     // 1-2. environment and sensors at t_k
@@ -72,7 +73,7 @@ SimulationLog simulate(const Scenario& sc) {
     // 3. estimate
     const StateEstimate& est = estimator.update(x, imu_sample, measured_position);
     // 4. reference and the true lumped disturbances
-    const PositionReference ref = evaluate_reference(sc.reference, t);
+    const PositionReference ref = next_reference;
     const Eigen::Vector3d true_euler_rates = true_trig.euler_rates(x.body_rates());
     Vector6d true_disturbance;
     // The thrust realised over the last step acts along the body z axis of the attitude
@@ -147,7 +148,8 @@ SimulationLog simulate(const Scenario& sc) {
         &true_trig);
     std::string problem = state_problem(x);
     if (problem.empty()) {
-      const double error = (x.position() - evaluate_reference(sc.reference, t_next).position).norm();
+      next_reference = evaluate_reference(sc.reference, t_next);  // also the next step's
+      const double error = (x.position() - next_reference.position).norm();
       if (error > sc.max_position_error) {
         problem = "position error " + format_value(error) + " m exceeds Scenario.max_position_error (" +
                   format_value(sc.max_position_error) + " m)";

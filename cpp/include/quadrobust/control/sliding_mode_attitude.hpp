@@ -80,6 +80,9 @@ struct SlidingModeOutput {
 
 /// |e|^eta sgn(e): odd, and C1 at 0 for eta > 1.
 double signed_power(double e, double eta);
+/// Both at once with one pow (the controller's hot path): value = |e|^eta sgn(e),
+/// derivative = eta |e|^(eta-1).
+void signed_power_and_derivative(double e, double eta, double& value, double& derivative);
 /// d/de of signed_power: eta |e|^(eta-1) (even, 0 at e = 0).
 double signed_power_derivative(double e, double eta);
 /// sgn(s) of eq 7.28 (sgn(0) = +1) when boundary_layer == 0, else sat(s / boundary_layer).

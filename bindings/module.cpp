@@ -12,6 +12,9 @@ void define_environment(py::module_& m);
 void define_sensors(py::module_& m);
 void define_filters(py::module_& m);
 void define_control(py::module_& m);
+void define_estimation(py::module_& m);
+void define_allocation(py::module_& m);
+void define_nested_attitude(py::module_& m);
 void define_sim(py::module_& m);
 }  // namespace quadrobust::bindings
 
@@ -24,5 +27,8 @@ PYBIND11_MODULE(_core, m) {
   define_sensors(m);
   define_filters(m);
   define_control(m);
+  define_estimation(m);
+  define_allocation(m);
+  define_nested_attitude(m);
   define_sim(m);
 }

@@ -9,6 +9,7 @@ from ._core import *  # noqa: F401,F403
 from ._core import __doc__ as _core_doc  # noqa: F401
 
 from .results import RunResult, run  # noqa: E402,F401
-from .sweep import sweep  # noqa: E402,F401
+from .sweep import SweepInterrupted, save_table, sweep  # noqa: E402,F401
+from . import design, figures  # noqa: E402,F401  (design attaches QFilter.to_control)
 
 __version__ = "0.1.0"

@@ -5,20 +5,38 @@ every core; any :class:`concurrent.futures.Executor` (a process pool, a Dask
 ``client.get_executor()``) works the same, because scenarios pickle. Seeds are
 part of each job, so the same grid and seeds give the same numbers on any
 executor and worker count.
+
+A progress bar (:mod:`quadrobust.progress`) is shown when stderr is a terminal or
+in a notebook. Ctrl-C stops the sweep: runs not started are cancelled, the ones
+that finished come back (and with ``save_partial=path`` are written to a file),
+with a :class:`SweepInterrupted` warning.
 """
 
 from __future__ import annotations
 
 import copy
 import itertools
+import json
+import math
 import os
-from concurrent.futures import Executor, ThreadPoolExecutor
+import warnings
+from concurrent.futures import Executor, ThreadPoolExecutor, as_completed
+from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from . import _core
-from .experiments import run_summary
+from .experiments import METRIC_KEYS, run_summary
+from .progress import progress_bar
 
-__all__ = ["sweep", "expand_grid", "set_path", "get_path"]
+__all__ = ["sweep", "expand_grid", "set_path", "get_path", "save_table", "table_format",
+           "SweepInterrupted"]
+
+#: File formats of :func:`save_table`, by extension.
+TABLE_FORMATS = (".csv", ".parquet", ".json")
+
+
+class SweepInterrupted(UserWarning):
+    """Warned when a sweep stops early (Ctrl-C) and returns only the finished runs."""
 
 
 def _children(obj: Any) -> list[str]:
@@ -73,7 +91,15 @@ def get_path(obj: Any, path: str) -> Any:
 def set_path(obj: Any, path: str, value: Any) -> None:
     """Set a dotted path in place; nested structs are written back up the chain."""
     chain, names = _split(obj, path)
-    setattr(chain[-1], names[-1], value)
+    try:
+        setattr(chain[-1], names[-1], value)
+    except TypeError:
+        # pybind11's "incompatible function arguments" dumps the whole struct; say what fits
+        current = getattr(chain[-1], names[-1])
+        raise TypeError(f"sweep path {path!r}: cannot set {value!r} ({type(value).__name__}); "
+                        f"the field takes {type(current).__name__} (now {current!r})") from None
+    except ValueError as err:  # e.g. an enum string: "DobMode ('x') must be one of ..."
+        raise ValueError(f"sweep path {path!r}: {err}") from None
     for parent, name, child in zip(reversed(chain[:-1]), reversed(names[:-1]), reversed(chain[1:])):
         setattr(parent, name, child)
 
@@ -88,9 +114,101 @@ def expand_grid(grid: Mapping[str, Iterable[Any]]) -> list[dict[str, Any]]:
     return [dict(zip(keys, combo)) for combo in itertools.product(*values)]
 
 
+def table_format(path) -> str:
+    """The format :func:`save_table` would write ``path`` in; raise if it cannot.
+
+    Checked before a sweep starts, so a bad ``--out`` fails in a second, not after
+    the runs.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Ends in ``.csv``, ``.parquet`` (needs pyarrow) or ``.json``; its directory
+        must exist.
+
+    Returns
+    -------
+    str
+        The extension, lower case (``'.csv'``, ``'.parquet'`` or ``'.json'``).
+
+    Raises
+    ------
+    ValueError
+        For any other extension, a missing directory, or ``.parquet`` without pyarrow.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in TABLE_FORMATS:
+        raise ValueError(f"output file ({str(path)!r}) must end in "
+                         f"{', '.join(TABLE_FORMATS)}")
+    if suffix == ".parquet":
+        import importlib.util
+        if importlib.util.find_spec("pyarrow") is None:
+            raise ValueError(f"output file ({str(path)!r}): writing .parquet needs pyarrow "
+                             "(pip install pyarrow); .csv and .json need nothing extra")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise ValueError(f"output file ({str(path)!r}): directory {str(parent)!r} does not exist")
+    return suffix
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None  # NaN (diverged run) -> null: JSON has no NaN
+    if hasattr(value, "item"):  # numpy scalar
+        return _plain(value.item())
+    return value
+
+
+def save_table(frame, path) -> Path:
+    """Write a sweep's DataFrame in the format its extension names.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        One row per run, as :func:`sweep` returns.
+    path : str or path-like
+        ``.csv`` (no index column), ``.parquet`` (pyarrow) or ``.json`` (a list of
+        row objects; NaN written as null). Floats are written to round-trip exactly.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    path = Path(path)
+    suffix = table_format(path)
+    if suffix == ".csv":
+        frame.to_csv(path, index=False)
+    elif suffix == ".parquet":
+        frame.to_parquet(path, index=False, engine="pyarrow")
+    else:
+        # not DataFrame.to_json: it rounds floats to 10 digits by default
+        rows = [{str(k): _plain(v) for k, v in row.items()} for row in frame.to_dict("records")]
+        path.write_text(json.dumps(rows, indent=1, allow_nan=False) + "\n")
+    return path
+
+
+def _row(label: dict, r: dict) -> dict:
+    row = dict(label)
+    row["status"] = r["status"]
+    for stat in ("rms", "max"):
+        for key, value in r[stat].items():
+            row[f"{stat}_{key}"] = value
+    row["xy_hull_area"] = r["xy_hull_area"]
+    row["xy_ellipse_area"] = r["xy_ellipse_area"]
+    row["wall_seconds"] = r["wall_seconds"]
+    return row
+
+
+def _columns(keys: Iterable[str]) -> list[str]:
+    metrics = [f"{stat}_{k}" for stat in ("rms", "max") for k in METRIC_KEYS]
+    return [*keys, "seed", "status", *metrics, "xy_hull_area", "xy_ellipse_area", "wall_seconds"]
+
+
 def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
           seeds: Iterable[int] = (1,), executor: Executor | None = None,
-          window_start: float = 5.0, progress: bool = False):
+          window_start: float = 5.0, progress: bool | None = None, save_partial=None):
     """Run every grid point for every seed; one DataFrame row per run.
 
     Parameters
@@ -101,26 +219,39 @@ def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
         Paths address scenario fields (``'duration'``, ``'position_control.max_tilt'``);
         for a DOB slot the Q filter's fields can be named directly
         (``'position_dob.n_bandpass'`` is ``position_dob.q.n_bandpass``). An unknown path
-        raises ValueError listing the valid names at that level.
+        raises ValueError listing the valid names at that level; a value of the wrong
+        type raises TypeError. Both happen before any run starts.
     seeds : iterable of int
     executor : concurrent.futures.Executor, optional
-        Default: a thread pool with one worker per core.
+        Default: a thread pool with one worker per core, shut down on return. Any other
+        executor (``ThreadPoolExecutor``, a spawn ``ProcessPoolExecutor``, Dask's
+        ``client.get_executor()``) gives the same numbers; it is left running.
     window_start : float
         Start of the metrics window [s].
-    progress : bool
-        Show a tqdm progress bar (if tqdm is installed).
+    progress : bool, optional
+        Show a progress bar (tqdm.auto); default: when stderr is a terminal or in a
+        notebook (:func:`quadrobust.progress.progress_default`).
+    save_partial : str or path-like, optional
+        If the sweep stops early (Ctrl-C, or a run raises), write the rows that
+        finished to this file (:func:`save_table` formats) before returning or
+        re-raising. A sweep that completes writes nothing.
 
     Returns
     -------
     pandas.DataFrame
-        Columns: the grid keys, ``seed``, ``status``, ``rms_<x..psi>``, ``max_<x..psi>``,
-        ``xy_hull_area``, ``wall_seconds``. If interrupted (Ctrl-C), the runs finished so
-        far, with ``df.attrs['interrupted'] = True``.
+        Rows in grid order (first key slowest, then seed). Columns: the grid keys,
+        ``seed``, ``status``, ``rms_<x..psi>``, ``max_<x..psi>``, ``xy_hull_area``,
+        ``xy_ellipse_area``, ``wall_seconds``. ``df.attrs['interrupted']`` says whether
+        Ctrl-C stopped it; then only the finished runs are there (a
+        :class:`SweepInterrupted` warning says how many), and ``df.attrs['runs_total']``
+        is the number planned.
     """
     import pandas as pd
 
     points = expand_grid(grid)
     seeds = list(seeds)
+    if save_partial is not None:
+        table_format(save_partial)
     jobs, labels = [], []
     for point in points:
         s = copy.deepcopy(base_scenario)
@@ -132,40 +263,54 @@ def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
             job.validate()
             jobs.append(job)
             labels.append({**point, "seed": seed})
+
+    results: list[dict | None] = [None] * len(jobs)
+    futures: list = []
+
+    def frame():
+        rows = [_row(label, r) for label, r in zip(labels, results) if r is not None]
+        out = pd.DataFrame(rows) if rows else pd.DataFrame(columns=_columns(grid))
+        out.attrs["interrupted"] = interrupted
+        out.attrs["runs_total"] = len(jobs)
+        return out
+
+    def collect_done():
+        for i, f in enumerate(futures):
+            if results[i] is None and f.done() and not f.cancelled() and f.exception() is None:
+                results[i] = f.result()
+
     own = executor is None
     pool = ThreadPoolExecutor(max_workers=os.cpu_count() or 1) if own else executor
-    rows: list[dict] = []
     interrupted = False
-    futures = [pool.submit(run_summary, job, window_start) for job in jobs]
-    bar = None
-    if progress:
-        try:
-            from tqdm.auto import tqdm
-            bar = tqdm(total=len(futures), desc="sweep")
-        except ImportError:
-            bar = None
     try:
-        for label, future in zip(labels, futures):
-            r = future.result()
-            row = dict(label)
-            row["status"] = r["status"]
-            for stat in ("rms", "max"):
-                for key, value in r[stat].items():
-                    row[f"{stat}_{key}"] = value
-            row["xy_hull_area"] = r["xy_hull_area"]
-            row["wall_seconds"] = r["wall_seconds"]
-            rows.append(row)
-            if bar is not None:
+        with progress_bar(len(jobs), "sweep", progress) as bar:
+            for job in jobs:  # appended one by one, so Ctrl-C here still cancels them
+                futures.append(pool.submit(run_summary, job, window_start))
+            index = {f: i for i, f in enumerate(futures)}
+            for f in as_completed(futures):
+                results[index[f]] = f.result()
                 bar.update(1)
     except KeyboardInterrupt:
         interrupted = True
         for f in futures:
             f.cancel()
+        collect_done()
+    except BaseException:
+        for f in futures:
+            f.cancel()
+        if save_partial is not None:
+            collect_done()
+            save_table(frame(), save_partial)
+        raise
     finally:
-        if bar is not None:
-            bar.close()
         if own:
+            # after Ctrl-C do not wait for the runs in flight (each finishes on its own)
             pool.shutdown(wait=not interrupted, cancel_futures=True)
-    frame = pd.DataFrame(rows)
-    frame.attrs["interrupted"] = interrupted
-    return frame
+    out = frame()
+    if interrupted:
+        where = ""
+        if save_partial is not None:
+            where = f"; saved to {save_table(out, save_partial)}"
+        warnings.warn(f"sweep interrupted: returning the {len(out)} of {len(jobs)} runs that "
+                      f"finished{where}", SweepInterrupted, stacklevel=2)
+    return out

@@ -15,6 +15,7 @@ void define_control(py::module_& m);
 void define_estimation(py::module_& m);
 void define_allocation(py::module_& m);
 void define_nested_attitude(py::module_& m);
+void define_benchmarks(py::module_& m);
 void define_sim(py::module_& m);
 }  // namespace quadrobust::bindings
 
@@ -30,5 +31,6 @@ PYBIND11_MODULE(_core, m) {
   define_estimation(m);
   define_allocation(m);
   define_nested_attitude(m);
+  define_benchmarks(m);
   define_sim(m);
 }

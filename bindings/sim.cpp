@@ -4,6 +4,8 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <type_traits>
+
 #include "enum_binding.hpp"
 #include "params_binding.hpp"
 #include "quadrobust/common/validation.hpp"
@@ -27,6 +29,43 @@ py::dict metric_map(const std::array<double, 6>& values) {
   return d;
 }
 
+/// Calls f(name, member pointer, docstring) for every per-step series of SimulationLog:
+/// the attributes and the pickle state are generated from this one list.
+template <typename F>
+void for_each_log_series(F&& f) {
+  f("time", &SimulationLog::time, "(N,) [s]");
+  f("position", &SimulationLog::position, "(N, 3) true position [m]");
+  f("reference_position", &SimulationLog::reference_position, "(N, 3) [m]");
+  f("velocity", &SimulationLog::velocity, "(N, 3) true velocity [m/s]");
+  f("reference_velocity", &SimulationLog::reference_velocity, "(N, 3) [m/s]");
+  f("euler", &SimulationLog::euler, "(N, 3) true Euler angles [rad]");
+  f("euler_reference", &SimulationLog::euler_reference, "(N, 3) filtered reference [rad]");
+  f("body_rates", &SimulationLog::body_rates, "(N, 3) true body rates [rad/s]");
+  f("controls", &SimulationLog::controls, "(N, 4) realised U1 [N], U2..U4 [N m]");
+  f("rotor_speeds", &SimulationLog::rotor_speeds, "(N, 4) [rad/s]");
+  f("disturbance", &SimulationLog::disturbance,
+    "(N, 6) true lumped disturbance [m/s^2 x3 world, rad/s^2 x3]");
+  f("disturbance_estimate", &SimulationLog::disturbance_estimate,
+    "(N, 6) what the control laws fed forward");
+  f("euler_accelerations", &SimulationLog::euler_accelerations, "(N, 3) true Euler accelerations [rad/s^2]");
+  f("euler_estimate", &SimulationLog::euler_estimate, "(N, 3) estimated Euler angles [rad]");
+  f("euler_rate_estimate", &SimulationLog::euler_rate_estimate, "(N, 3) estimated Euler rates [rad/s]");
+  f("euler_acceleration_estimate", &SimulationLog::euler_acceleration_estimate,
+    "(N, 3) estimated Euler accelerations [rad/s^2] (zero from the pass-through estimator)");
+  f("gyro_bias_estimate", &SimulationLog::gyro_bias_estimate,
+    "(N, 3) estimated gyro bias [rad/s] (NaN with the pass-through estimator)");
+  f("attitude_covariance", &SimulationLog::attitude_covariance,
+    "(N, 6) EKF covariance diagonal [rad^2 x3, (rad/s)^2 x3] (NaN without the EKF)");
+  f("rate_covariance", &SimulationLog::rate_covariance,
+    "(N, 6) rate KF covariance diagonal [(rad/s)^2 x3, (rad/s^2)^2 x3] (NaN without the KF)");
+  f("attitude_command", &SimulationLog::attitude_command,
+    "(N, 4) allocator output phi_r, theta_r, psi_r [rad], U1 [N], before the reference filter");
+  f("allocation_iterations", &SimulationLog::allocation_iterations,
+    "(N,) optimiser iterations (0 with the analytical allocation)");
+  f("status", &SimulationLog::status,
+    "(N,) bits: 1 position controller saturated, 2 a rotor clipped, 4 allocation fell back");
+}
+
 }  // namespace
 
 void define_sim(py::module_& m) {
@@ -38,6 +77,17 @@ void define_sim(py::module_& m) {
   auto reference_kind = bind_string_enum<ReferenceKind>(m, "ReferenceKind", "Kind of position reference.",
                                   {{"hover", ReferenceKind::hover, "hold a point"},
                                    {"helix", ReferenceKind::helix, "circular helix about a vertical axis"}});
+
+  auto estimator_kind = bind_string_enum<EstimatorKind>(
+      m, "EstimatorKind", "Which estimator the controllers fly on.",
+      {{"pass_through", EstimatorKind::pass_through,
+        "attitude = truth + noise + bias, rates = gyro (chapter 7 runs)"},
+       {"cascade", EstimatorKind::cascade, "EKF + rate/acceleration KF cascade of section 6.2.1"}});
+  auto attitude_kind = bind_string_enum<AttitudeControllerKind>(
+      m, "AttitudeControllerKind", "Which attitude controller turns reference angles into torques.",
+      {{"sliding_mode", AttitudeControllerKind::sliding_mode, "eq 7.23-7.26 with the velocity DOB"},
+       {"nested", AttitudeControllerKind::nested,
+        "angle PID / rate PI / acceleration PI loops of eq 6.26-6.31"}});
 
   ParamsClass<PassThroughEstimatorParams>(
       m, "PassThroughEstimatorParams",
@@ -75,19 +125,27 @@ void define_sim(py::module_& m) {
           py::arg("t"), "(position, velocity, acceleration) of the reference at time t [s].");
   enum_property(reference, "kind", &ReferenceParams::kind, "'hover' or 'helix'", reference_kind);
 
-  ParamsClass<Scenario>(m, "Scenario",
+  auto scenario = ParamsClass<Scenario>(m, "Scenario",
                         "Everything one closed-loop run needs. Scenario.hover() and "
-                        "Scenario.helix() are the thesis's section 8.2 presets.")
+                        "Scenario.helix() are the thesis's section 8.2 presets (chapter 7 stack), "
+                        "Scenario.helix_af() the section 8.1 one (chapter 6 stack).")
       .field("nominal", &Scenario::nominal, "QuadrotorParams the controllers believe")
       .field("parameter_error", &Scenario::parameter_error, "plant = parameter_error.apply(nominal)")
       .field("wind", &Scenario::wind, "WindParams: mean wind + Dryden gusts")
       .field("periodic", &Scenario::periodic, "PeriodicDisturbance D(t) (eq 8.1/8.2 in the presets)")
       .field("imu", &Scenario::imu, "ImuParams")
       .field("position_sensor", &Scenario::position_sensor, "PositionSensorParams")
-      .field("estimator", &Scenario::estimator, "PassThroughEstimatorParams")
+      .field("estimator_kind", &Scenario::estimator_kind, "'pass_through' or 'cascade'")
+      .field("estimator", &Scenario::estimator, "PassThroughEstimatorParams (estimator_kind 'pass_through')")
+      .field("cascade", &Scenario::cascade, "CascadeEstimatorParams (estimator_kind 'cascade')")
       .field("position_control", &Scenario::position_control, "PositionControllerParams")
       .field("reference_filter", &Scenario::reference_filter, "ReferenceAngleFilterParams")
-      .field("attitude_control", &Scenario::attitude_control, "SlidingModeParams")
+      .field("allocation", &Scenario::allocation,
+             "AttitudeAllocatorParams: method 'analytical' (closed form in the position controller), "
+             "'slsqp' or 'fast' (chapter 5 optimisation)")
+      .field("attitude_controller", &Scenario::attitude_controller, "'sliding_mode' or 'nested'")
+      .field("attitude_control", &Scenario::attitude_control, "SlidingModeParams (attitude_controller 'sliding_mode')")
+      .field("nested_attitude", &Scenario::nested_attitude, "NestedAttitudeParams (attitude_controller 'nested')")
       .field("position_dob", &Scenario::position_dob, "DobSettings of the acceleration-based DOB")
       .field("attitude_dob", &Scenario::attitude_dob, "DobSettings of the velocity-based DOB")
       .field("reference", &Scenario::reference, "ReferenceParams")
@@ -101,7 +159,16 @@ void define_sim(py::module_& m) {
       .finish()
       .def_static("hover", &Scenario::hover, "Thesis section 8.2.1 hover preset (README lists every number).")
       .def_static("helix", &Scenario::helix, "Thesis section 8.2.2 helix preset.")
+      .def_static("helix_af", &Scenario::helix_af,
+                  "Thesis section 8.1 helix preset: EKF + KF cascade, SLSQP reference angles, "
+                  "nested loops with acceleration feedback (Tables 8.2-8.3).")
       .def("steps", &Scenario::steps, "Number of control steps, round(duration / dt).");
+  enum_property(scenario, "estimator_kind", &Scenario::estimator_kind, "'pass_through' or 'cascade'",
+                estimator_kind);
+  enum_property(scenario, "attitude_controller", &Scenario::attitude_controller,
+                "'sliding_mode' or 'nested'", attitude_kind);
+  m.def("analytical_allocation", &analytical_allocation,
+        "AttitudeAllocatorParams with method 'analytical' (what the chapter 7 presets use).");
 
   m.def("set_position_bandwidth", &set_position_bandwidth, py::arg("params"), py::arg("bandwidth"),
         "Set PID gains for a triple closed-loop pole at -bandwidth (kp = 3 w^2, kd = 3 w, ki = w^3).");
@@ -123,82 +190,50 @@ void define_sim(py::module_& m) {
         return out + "}, xy_hull_area=" + format_value(r.xy_hull_area) + ")";
       });
 
-  py::class_<SimulationLog>(m, "SimulationLog",
-                            "Per-step record of a closed-loop run (one row per control step).")
-      .def_readonly("time", &SimulationLog::time, "(N,) [s]")
-      .def_readonly("position", &SimulationLog::position, "(N, 3) true position [m]")
-      .def_readonly("reference_position", &SimulationLog::reference_position, "(N, 3) [m]")
-      .def_readonly("velocity", &SimulationLog::velocity, "(N, 3) true velocity [m/s]")
-      .def_readonly("reference_velocity", &SimulationLog::reference_velocity, "(N, 3) [m/s]")
-      .def_readonly("euler", &SimulationLog::euler, "(N, 3) true Euler angles [rad]")
-      .def_readonly("euler_reference", &SimulationLog::euler_reference, "(N, 3) filtered reference [rad]")
-      .def_readonly("body_rates", &SimulationLog::body_rates, "(N, 3) true body rates [rad/s]")
-      .def_readonly("controls", &SimulationLog::controls, "(N, 4) realised U1 [N], U2..U4 [N m]")
-      .def_readonly("rotor_speeds", &SimulationLog::rotor_speeds, "(N, 4) [rad/s]")
-      .def_readonly("disturbance", &SimulationLog::disturbance,
-                    "(N, 6) true lumped disturbance [m/s^2 x3 world, rad/s^2 x3]")
-      .def_readonly("disturbance_estimate", &SimulationLog::disturbance_estimate,
-                    "(N, 6) what the control laws fed forward")
-      .def_readonly("status", &SimulationLog::status,
-                    "(N,) bits: 1 position controller saturated, 2 a rotor clipped")
+  py::class_<SimulationLog> log_class(m, "SimulationLog",
+                                      "Per-step record of a closed-loop run (one row per control step).");
+  for_each_log_series([&](const char* name, auto member, const char* doc) {
+    log_class.def_readonly(name, member, doc);
+  });
+  log_class
       .def_readonly("steps", &SimulationLog::steps, "steps completed")
       .def_readonly("diverged", &SimulationLog::diverged, "True if the run stopped early")
       .def_readonly("divergence_time", &SimulationLog::divergence_time, "when it diverged [s]")
       .def_readonly("message", &SimulationLog::message, "'ok' or why the run stopped")
       .def_readonly("wall_seconds", &SimulationLog::wall_seconds, "time the run took [s]")
+      .def_readonly("allocation_fallbacks", &SimulationLog::allocation_fallbacks,
+                    "steps on which the attitude optimiser failed and the bounded analytical solution flew")
       .def("metrics", &compute_metrics, py::arg("window_start") = kDefaultMetricsStart,
            "RunMetrics over t >= window_start (default 5 s: leaves out the start-up transient).")
       .def(py::pickle(
           [](const SimulationLog& log) {
             py::dict d;
-            d["time"] = log.time;
-            d["position"] = log.position;
-            d["reference_position"] = log.reference_position;
-            d["velocity"] = log.velocity;
-            d["reference_velocity"] = log.reference_velocity;
-            d["euler"] = log.euler;
-            d["euler_reference"] = log.euler_reference;
-            d["body_rates"] = log.body_rates;
-            d["controls"] = log.controls;
-            d["rotor_speeds"] = log.rotor_speeds;
-            d["disturbance"] = log.disturbance;
-            d["disturbance_estimate"] = log.disturbance_estimate;
-            d["status"] = log.status;
+            for_each_log_series([&](const char* name, auto member, const char*) { d[name] = log.*member; });
             d["steps"] = log.steps;
             d["diverged"] = log.diverged;
             d["divergence_time"] = log.divergence_time;
             d["message"] = log.message;
             d["wall_seconds"] = log.wall_seconds;
+            d["allocation_fallbacks"] = log.allocation_fallbacks;
             return d;
           },
           [](const py::dict& d) {
             SimulationLog log;
             log.steps = d["steps"].cast<long>();
-            log.time = d["time"].cast<Eigen::VectorXd>();
-            log.position = d["position"].cast<RowMatrix<3>>();
-            log.reference_position = d["reference_position"].cast<RowMatrix<3>>();
-            log.velocity = d["velocity"].cast<RowMatrix<3>>();
-            log.reference_velocity = d["reference_velocity"].cast<RowMatrix<3>>();
-            log.euler = d["euler"].cast<RowMatrix<3>>();
-            log.euler_reference = d["euler_reference"].cast<RowMatrix<3>>();
-            log.body_rates = d["body_rates"].cast<RowMatrix<3>>();
-            log.controls = d["controls"].cast<RowMatrix<4>>();
-            log.rotor_speeds = d["rotor_speeds"].cast<RowMatrix<4>>();
-            log.disturbance = d["disturbance"].cast<RowMatrix<6>>();
-            log.disturbance_estimate = d["disturbance_estimate"].cast<RowMatrix<6>>();
-            log.status = d["status"].cast<Eigen::VectorXi>();
+            for_each_log_series([&](const char* name, auto member, const char*) {
+              using Series = std::decay_t<decltype(log.*member)>;
+              log.*member = d[name].template cast<Series>();
+              if ((log.*member).rows() != log.steps) {
+                throw py::value_error(std::string("SimulationLog state: every series must have steps (") +
+                                      std::to_string(log.steps) + ") rows, " + name + " has " +
+                                      std::to_string((log.*member).rows()));
+              }
+            });
             log.diverged = d["diverged"].cast<bool>();
             log.divergence_time = d["divergence_time"].cast<double>();
             log.message = d["message"].cast<std::string>();
             log.wall_seconds = d["wall_seconds"].cast<double>();
-            for (Eigen::Index rows : {log.time.size(), log.position.rows(), log.controls.rows(),
-                                      log.disturbance.rows(), log.status.size()}) {
-              if (rows != log.steps) {
-                throw py::value_error("SimulationLog state: every series must have steps (" +
-                                      std::to_string(log.steps) + ") rows, one has " +
-                                      std::to_string(rows));
-              }
-            }
+            log.allocation_fallbacks = d["allocation_fallbacks"].cast<long>();
             return log;
           }));
 

@@ -8,7 +8,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AccelGateMode', 'AccelerationDob', 'AttitudeEkf', 'AttitudeEkfParams', 'AttitudeReference', 'CascadeEstimator', 'CascadeEstimatorParams', 'DivergenceError', 'DobMode', 'DobSettings', 'DrydenParams', 'DrydenTurbulence', 'HarmonicSeries', 'Imu', 'ImuMeasurement', 'ImuParams', 'Mixer', 'MixerOutput', 'NestedAttitudeController', 'NestedAttitudeOutput', 'NestedAttitudeParams', 'ParameterError', 'PassThroughEstimatorParams', 'PeriodicDisturbance', 'PlantInput', 'PositionControlOutput', 'PositionController', 'PositionControllerParams', 'PositionReference', 'PositionSensor', 'PositionSensorParams', 'QFilter', 'QFilterDesign', 'QFilterParams', 'Quadrotor', 'QuadrotorParams', 'QuadrotorState', 'RateKalmanFilter', 'RateKalmanFilterParams', 'ReferenceAngleFilter', 'ReferenceAngleFilterParams', 'ReferenceKind', 'ReferenceParams', 'RunMetrics', 'Scenario', 'SimulationLog', 'SlidingModeAttitudeController', 'SlidingModeOutput', 'SlidingModeParams', 'StateEstimate', 'VelocityDob', 'WindField', 'WindParams', 'attitude_coupling', 'body_rate_matrix', 'convex_hull_area', 'design_summary', 'euler_from_gravity', 'euler_rate_matrix', 'heading_from_magnetometer', 'magnetic_dip', 'q_filter_response', 'q_filter_sensitivity', 'replay_flight_log', 'rotation_matrix', 'set_position_bandwidth', 'signed_power', 'signed_power_derivative', 'simulate', 'switching_function', 'wrap_angle']
+__all__: list[str] = ['AccelGateMode', 'AccelerationDob', 'AllocationMethod', 'AllocationResult', 'AttitudeAllocator', 'AttitudeAllocatorParams', 'AttitudeControllerKind', 'AttitudeEkf', 'AttitudeEkfParams', 'AttitudeReference', 'CascadeEstimator', 'CascadeEstimatorParams', 'DivergenceError', 'DobMode', 'DobSettings', 'DrydenParams', 'DrydenTurbulence', 'EstimatorKind', 'HarmonicSeries', 'Imu', 'ImuMeasurement', 'ImuParams', 'Mixer', 'MixerOutput', 'NestedAttitudeController', 'NestedAttitudeOutput', 'NestedAttitudeParams', 'ParameterError', 'PassThroughEstimatorParams', 'PeriodicDisturbance', 'PlantInput', 'PositionControlOutput', 'PositionController', 'PositionControllerParams', 'PositionReference', 'PositionSensor', 'PositionSensorParams', 'QFilter', 'QFilterDesign', 'QFilterParams', 'Quadrotor', 'QuadrotorParams', 'QuadrotorState', 'RateKalmanFilter', 'RateKalmanFilterParams', 'ReferenceAngleFilter', 'ReferenceAngleFilterParams', 'ReferenceKind', 'ReferenceParams', 'RunMetrics', 'Scenario', 'SimulationLog', 'SlidingModeAttitudeController', 'SlidingModeOutput', 'SlidingModeParams', 'StateEstimate', 'VelocityDob', 'WindField', 'WindParams', 'allocation_jacobian', 'allocation_output', 'analytical_allocation', 'attitude_coupling', 'benchmark_allocation', 'body_rate_matrix', 'convex_hull_area', 'design_summary', 'euler_from_gravity', 'euler_rate_matrix', 'heading_from_magnetometer', 'helix_allocation_commands', 'magnetic_dip', 'q_filter_response', 'q_filter_sensitivity', 'replay_flight_log', 'rotation_matrix', 'set_position_bandwidth', 'signed_power', 'signed_power_derivative', 'simulate', 'switching_function', 'wrap_angle']
 class DivergenceError(RuntimeError):
     """
     A simulation left the region where its numbers mean anything; the message says when (time and step) and why.
@@ -1415,6 +1415,11 @@ class QFilter:
         """
         Analytic continuous response at each omega [rad/s] of an array.
         """
+    def to_control(self):
+        """
+        This filter's continuous transfer function as a ``control.TransferFunction``
+            (matches ``self.response(w)``); see :func:`quadrobust.design.to_control`.
+        """
     def update(self, u: typing.SupportsFloat | typing.SupportsIndex) -> float:
         """
         One sample: the output for input u; advances the state.
@@ -2258,7 +2263,7 @@ class CascadeEstimatorParams:
     EKF + KF cascade of thesis section 6.2.1 plus the position/velocity observer.
     """
     __hash__: typing.ClassVar[None] = None
-    field_names: typing.ClassVar[tuple] = ('ekf', 'rate', 'observer_bandwidth', 'gravity')
+    field_names: typing.ClassVar[tuple] = ('ekf', 'rate', 'observer_bandwidth', 'acceleration_aiding_bandwidth', 'gravity')
     def __copy__(self) -> CascadeEstimatorParams:
         ...
     def __deepcopy__(self, memo: dict) -> CascadeEstimatorParams:
@@ -2269,7 +2274,7 @@ class CascadeEstimatorParams:
         ...
     def __init__(self, **kwargs) -> None:
         """
-        Keyword construction; omitted fields keep their defaults. Valid keywords: ekf, rate, observer_bandwidth, gravity.
+        Keyword construction; omitted fields keep their defaults. Valid keywords: ekf, rate, observer_bandwidth, acceleration_aiding_bandwidth, gravity.
         """
     def __repr__(self) -> str:
         ...
@@ -2283,6 +2288,14 @@ class CascadeEstimatorParams:
         """
         Raise ValueError naming the first field that is non-finite or out of range.
         """
+    @property
+    def acceleration_aiding_bandwidth(self) -> float:
+        """
+        w_a [rad/s] of the position-only acceleration filter that removes the kinematic acceleration from the accelerometer before the tilt update; 0 = off (eq 6.17 as printed)
+        """
+    @acceleration_aiding_bandwidth.setter
+    def acceleration_aiding_bandwidth(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
     @property
     def ekf(self) -> AttitudeEkfParams:
         """
@@ -2595,6 +2608,291 @@ class CascadeEstimator:
         """
         Updates since reset.
         """
+class AllocationMethod:
+    """
+    How AttitudeAllocator turns mu into [phi, theta, psi, U1].
+    
+    Members:
+    
+      analytical : closed form of eq 6.12-6.14 (vertical floor), clipped into the magnitude and rate box
+    
+      slsqp : NLopt LD_SLSQP on the box (thesis ch. 5), analytic gradient
+    
+      fast : projected Newton on the box with the exact Hessian (same problem as slsqp, ~10x faster)
+    """
+    __members__: typing.ClassVar[dict[str, AllocationMethod]]
+    analytical: typing.ClassVar[AllocationMethod]
+    fast: typing.ClassVar[AllocationMethod]
+    slsqp: typing.ClassVar[AllocationMethod]
+    @typing.overload
+    def __eq__(self, other: AllocationMethod) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    @typing.overload
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __init__(self, name: str) -> None:
+        """
+        From the name as a string.
+        """
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: AllocationMethod) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class AttitudeAllocatorParams:
+    """
+    Attitude allocation of thesis ch. 5: minimise 1/2 |mu - B(z)|^2 + w (psi - psi_ref)^2 over z = [phi, theta, psi, U1] subject to lower <= z <= upper (eq 5.6) and |z - z_prev| <= rate_limit dt (eq 5.7). Defaults: tilt +-30 deg, yaw +-pi, U1 in [0, 36] N; rates 3, 3, 1 rad/s and 200 N/s; w = 50.
+    """
+    __hash__: typing.ClassVar[None] = None
+    field_names: typing.ClassVar[tuple] = ('method', 'lower', 'upper', 'rate_limit', 'yaw_weight', 'min_vertical_acceleration', 'nominal_mass', 'gravity', 'max_iterations', 'tolerance')
+    def __copy__(self) -> AttitudeAllocatorParams:
+        ...
+    def __deepcopy__(self, memo: dict) -> AttitudeAllocatorParams:
+        ...
+    def __eq__(self, arg0: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> dict:
+        ...
+    def __init__(self, **kwargs) -> None:
+        """
+        Keyword construction; omitted fields keep their defaults. Valid keywords: method, lower, upper, rate_limit, yaw_weight, min_vertical_acceleration, nominal_mass, gravity, max_iterations, tolerance.
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, arg0: dict) -> None:
+        ...
+    def to_dict(self) -> dict:
+        """
+        The fields as a dict of plain Python values (lists for vectors).
+        """
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the first field that is non-finite or out of range.
+        """
+    @property
+    def gravity(self) -> float:
+        """
+        g [m/s^2], > 0
+        """
+    @gravity.setter
+    def gravity(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def lower(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 1]"]:
+        """
+        z_min = [phi, theta, psi, U1] [rad, rad, rad, N]; |tilt| <= pi/2, U1 >= 0
+        """
+    @lower.setter
+    def lower(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"]) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        """
+        Newton iterations (fast) / objective evaluations (slsqp), >= 1
+        """
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def method(self) -> AllocationMethod:
+        """
+        'analytical', 'slsqp' or 'fast'
+        """
+    @method.setter
+    def method(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def min_vertical_acceleration(self) -> float:
+        """
+        floor of mu_Z + g in the analytical solution [m/s^2], in (0, gravity) (default 0.3 g)
+        """
+    @min_vertical_acceleration.setter
+    def min_vertical_acceleration(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def nominal_mass(self) -> float:
+        """
+        m_n [kg], > 0
+        """
+    @nominal_mass.setter
+    def nominal_mass(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rate_limit(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 1]"]:
+        """
+        max |dz/dt| [rad/s, rad/s, rad/s, N/s], >= 0 (eq 5.7: per call rate_limit dt)
+        """
+    @rate_limit.setter
+    def rate_limit(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"]) -> None:
+        ...
+    @property
+    def tolerance(self) -> float:
+        """
+        stop when a full step moves no component more than this [rad, N], > 0
+        """
+    @tolerance.setter
+    def tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def upper(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 1]"]:
+        """
+        z_max [rad, rad, rad, N], >= lower
+        """
+    @upper.setter
+    def upper(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"]) -> None:
+        ...
+    @property
+    def yaw_weight(self) -> float:
+        """
+        w [m^2/(s^4 rad^2)], >= 0; 0 = the thesis's cost, where yaw is free and drifts
+        """
+    @yaw_weight.setter
+    def yaw_weight(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class AllocationResult:
+    """
+    Outcome of one AttitudeAllocator.allocate call.
+    """
+    NON_FINITE_INPUT: typing.ClassVar[int] = -11
+    NON_FINITE_RESULT: typing.ClassVar[int] = -10
+    def __repr__(self) -> str:
+        ...
+    @property
+    def bound_active(self) -> bool:
+        """
+        some component lies on a face of the call's box (magnitude or rate bound)
+        """
+    @property
+    def converged(self) -> bool:
+        """
+        the method's stop test was met
+        """
+    @property
+    def cost(self) -> float:
+        """
+        J(z) [m^2/s^4]; NaN for a non-finite input
+        """
+    @property
+    def fell_back(self) -> bool:
+        """
+        the bounded analytical solution replaced the method's own (failure or non-finite input)
+        """
+    @property
+    def iterations(self) -> int:
+        """
+        Newton iterations (fast), objective evaluations (slsqp), 0 (analytical)
+        """
+    @property
+    def mu_applied(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        B(z) [m/s^2]: the acceleration z realises on the nominal model (feed it to the AbDOB)
+        """
+    @property
+    def solver_code(self) -> int:
+        """
+        0 analytical; nlopt::result (1..6) or NLopt's negative error code (slsqp); 4 converged, 5 max_iterations, -4 no decrease above rounding (fast); NON_FINITE_RESULT, NON_FINITE_INPUT
+        """
+    @property
+    def z(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 1]"]:
+        """
+        [phi_r, theta_r, psi_r, U1] [rad, rad, rad, N]
+        """
+class AttitudeAllocator:
+    """
+    Desired attitude and thrust from the virtual control mu (thesis ch. 5, eq 5.1-5.7, plus a yaw term). Keeps the previous solution z_prev: the warm start and the centre of the rate box.
+    """
+    def __copy__(self) -> AttitudeAllocator:
+        """
+        An independent copy (its own NLopt optimiser) with the same z_prev and counters.
+        """
+    def __deepcopy__(self, memo: dict) -> AttitudeAllocator:
+        """
+        Same as __copy__.
+        """
+    def __init__(self, params: AttitudeAllocatorParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        params: AttitudeAllocatorParams; dt [s] > 0: the period between calls. Starts at hover.
+        """
+    def __repr__(self) -> str:
+        ...
+    def allocate(self, mu: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], yaw_reference: typing.SupportsFloat | typing.SupportsIndex) -> AllocationResult:
+        """
+        One allocation for mu [m/s^2] (world, Z up, gravity not included) and the yaw reference [rad]; returns an AllocationResult whose z becomes z_prev.
+        """
+    def allocate_many(self, mu: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], yaw_reference: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> dict:
+        """
+        allocate() for each row of mu (N, 3) with a scalar or (N,) yaw reference, in C++ without the GIL; returns a dict of arrays z (N, 4), mu_applied (N, 3), cost, iterations, solver_code, converged, fell_back, bound_active.
+        """
+    def analytical(self, mu: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], yaw_reference: typing.SupportsFloat | typing.SupportsIndex) -> AllocationResult:
+        """
+        The bounded analytical solution in the current box (the fallback); changes nothing.
+        """
+    def box_lower(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 1]"]:
+        """
+        Lower corner of the next call's box, max(lower, z_prev - rate_limit dt).
+        """
+    def box_upper(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 1]"]:
+        """
+        Upper corner of the next call's box, min(upper, z_prev + rate_limit dt).
+        """
+    def hover_solution(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 1]"]:
+        """
+        [0, 0, 0, m_n g] clipped into [lower, upper]: the initial z_prev.
+        """
+    def reset(self, z0: typing.Any = None) -> None:
+        """
+        Set z_prev = z0 [phi, theta, psi, U1] (default: hover_solution()); z0 must lie in [lower, upper]. Counters are kept.
+        """
+    @property
+    def dt(self) -> float:
+        """
+        Period between calls [s].
+        """
+    @property
+    def fallback_count(self) -> int:
+        """
+        calls that returned the bounded analytical fallback
+        """
+    @property
+    def params(self) -> AttitudeAllocatorParams:
+        """
+        The parameters (a copy).
+        """
+    @property
+    def previous(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 1]"]:
+        """
+        z_prev, the last solution (a copy)
+        """
+    @property
+    def solve_count(self) -> int:
+        """
+        allocate() calls so far
+        """
 class NestedAttitudeParams:
     """
     Nested angle PID / rate PI / acceleration PI attitude loops with acceleration feedback (eq 6.24-6.31), per channel phi, theta, psi. Defaults: k_lambda = 1, accel_kp = I_n/2, accel_ki = 10 I_n (5 I_n yaw), rate_kp = 120 (60), angle_kp = 10 (5), other gains 0; poles -9.66, -38.5 +- 13.2j with AF, -8.93, -25.5 +- 26.3j without (roll/pitch).
@@ -2753,6 +3051,11 @@ class NestedAttitudeController:
     """
     Nested angle / rate / acceleration attitude controller of eq 6.24-6.31 with acceleration feedback, optional reference feedforward, rate limit and conditional-integration anti-windup. Interchangeable with SlidingModeAttitudeController (plus the estimated Euler accelerations).
     """
+    @staticmethod
+    def nyquist_loop_gain(params: NestedAttitudeParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        g_N per axis: the sampled loop's gain at the Nyquist frequency with exact measurements, (accel_kp + accel_ki dt/2)(k_lambda + (1 + k_lambda)(1 + angle_kd)(rate_kp + rate_ki dt/2) dt/2) / nominal_inertia; the loop has a root beyond z = -1 when it reaches 1 (the constructor refuses).
+        """
     def __init__(self, params: NestedAttitudeParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
         """
         params: NestedAttitudeParams; dt [s] > 0: the control period.
@@ -2905,6 +3208,112 @@ class ReferenceKind:
         ...
     @typing.overload
     def __ne__(self, other: ReferenceKind) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class EstimatorKind:
+    """
+    Which estimator the controllers fly on.
+    
+    Members:
+    
+      pass_through : attitude = truth + noise + bias, rates = gyro (chapter 7 runs)
+    
+      cascade : EKF + rate/acceleration KF cascade of section 6.2.1
+    """
+    __members__: typing.ClassVar[dict[str, EstimatorKind]]
+    cascade: typing.ClassVar[EstimatorKind]
+    pass_through: typing.ClassVar[EstimatorKind]
+    @typing.overload
+    def __eq__(self, other: EstimatorKind) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    @typing.overload
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __init__(self, name: str) -> None:
+        """
+        From the name as a string.
+        """
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: EstimatorKind) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class AttitudeControllerKind:
+    """
+    Which attitude controller turns reference angles into torques.
+    
+    Members:
+    
+      sliding_mode : eq 7.23-7.26 with the velocity DOB
+    
+      nested : angle PID / rate PI / acceleration PI loops of eq 6.26-6.31
+    """
+    __members__: typing.ClassVar[dict[str, AttitudeControllerKind]]
+    nested: typing.ClassVar[AttitudeControllerKind]
+    sliding_mode: typing.ClassVar[AttitudeControllerKind]
+    @typing.overload
+    def __eq__(self, other: AttitudeControllerKind) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    @typing.overload
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __init__(self, name: str) -> None:
+        """
+        From the name as a string.
+        """
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: AttitudeControllerKind) -> bool:
         ...
     @typing.overload
     def __ne__(self, other: typing.Any) -> bool:
@@ -3101,14 +3510,19 @@ class ReferenceParams:
         ...
 class Scenario:
     """
-    Everything one closed-loop run needs. Scenario.hover() and Scenario.helix() are the thesis's section 8.2 presets.
+    Everything one closed-loop run needs. Scenario.hover() and Scenario.helix() are the thesis's section 8.2 presets (chapter 7 stack), Scenario.helix_af() the section 8.1 one (chapter 6 stack).
     """
     __hash__: typing.ClassVar[None] = None
-    field_names: typing.ClassVar[tuple] = ('nominal', 'parameter_error', 'wind', 'periodic', 'imu', 'position_sensor', 'estimator', 'position_control', 'reference_filter', 'attitude_control', 'position_dob', 'attitude_dob', 'reference', 'duration', 'dt', 'substeps', 'seed', 'max_position_error', 'max_tilt')
+    field_names: typing.ClassVar[tuple] = ('nominal', 'parameter_error', 'wind', 'periodic', 'imu', 'position_sensor', 'estimator_kind', 'estimator', 'cascade', 'position_control', 'reference_filter', 'allocation', 'attitude_controller', 'attitude_control', 'nested_attitude', 'position_dob', 'attitude_dob', 'reference', 'duration', 'dt', 'substeps', 'seed', 'max_position_error', 'max_tilt')
     @staticmethod
     def helix() -> Scenario:
         """
         Thesis section 8.2.2 helix preset.
+        """
+    @staticmethod
+    def helix_af() -> Scenario:
+        """
+        Thesis section 8.1 helix preset: EKF + KF cascade, SLSQP reference angles, nested loops with acceleration feedback (Tables 8.2-8.3).
         """
     @staticmethod
     def hover() -> Scenario:
@@ -3125,7 +3539,7 @@ class Scenario:
         ...
     def __init__(self, **kwargs) -> None:
         """
-        Keyword construction; omitted fields keep their defaults. Valid keywords: nominal, parameter_error, wind, periodic, imu, position_sensor, estimator, position_control, reference_filter, attitude_control, position_dob, attitude_dob, reference, duration, dt, substeps, seed, max_position_error, max_tilt.
+        Keyword construction; omitted fields keep their defaults. Valid keywords: nominal, parameter_error, wind, periodic, imu, position_sensor, estimator_kind, estimator, cascade, position_control, reference_filter, allocation, attitude_controller, attitude_control, nested_attitude, position_dob, attitude_dob, reference, duration, dt, substeps, seed, max_position_error, max_tilt.
         """
     def __repr__(self) -> str:
         ...
@@ -3144,12 +3558,28 @@ class Scenario:
         Raise ValueError naming the first field that is non-finite or out of range.
         """
     @property
+    def allocation(self) -> AttitudeAllocatorParams:
+        """
+        AttitudeAllocatorParams: method 'analytical' (closed form in the position controller), 'slsqp' or 'fast' (chapter 5 optimisation)
+        """
+    @allocation.setter
+    def allocation(self, arg0: AttitudeAllocatorParams) -> None:
+        ...
+    @property
     def attitude_control(self) -> SlidingModeParams:
         """
-        SlidingModeParams
+        SlidingModeParams (attitude_controller 'sliding_mode')
         """
     @attitude_control.setter
     def attitude_control(self, arg0: SlidingModeParams) -> None:
+        ...
+    @property
+    def attitude_controller(self) -> AttitudeControllerKind:
+        """
+        'sliding_mode' or 'nested'
+        """
+    @attitude_controller.setter
+    def attitude_controller(self, arg1: typing.Any) -> None:
         ...
     @property
     def attitude_dob(self) -> DobSettings:
@@ -3158,6 +3588,14 @@ class Scenario:
         """
     @attitude_dob.setter
     def attitude_dob(self, arg0: DobSettings) -> None:
+        ...
+    @property
+    def cascade(self) -> CascadeEstimatorParams:
+        """
+        CascadeEstimatorParams (estimator_kind 'cascade')
+        """
+    @cascade.setter
+    def cascade(self, arg0: CascadeEstimatorParams) -> None:
         ...
     @property
     def dt(self) -> float:
@@ -3178,10 +3616,18 @@ class Scenario:
     @property
     def estimator(self) -> PassThroughEstimatorParams:
         """
-        PassThroughEstimatorParams
+        PassThroughEstimatorParams (estimator_kind 'pass_through')
         """
     @estimator.setter
     def estimator(self, arg0: PassThroughEstimatorParams) -> None:
+        ...
+    @property
+    def estimator_kind(self) -> EstimatorKind:
+        """
+        'pass_through' or 'cascade'
+        """
+    @estimator_kind.setter
+    def estimator_kind(self, arg1: typing.Any) -> None:
         ...
     @property
     def imu(self) -> ImuParams:
@@ -3206,6 +3652,14 @@ class Scenario:
         """
     @max_tilt.setter
     def max_tilt(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def nested_attitude(self) -> NestedAttitudeParams:
+        """
+        NestedAttitudeParams (attitude_controller 'nested')
+        """
+    @nested_attitude.setter
+    def nested_attitude(self, arg0: NestedAttitudeParams) -> None:
         ...
     @property
     def nominal(self) -> QuadrotorParams:
@@ -3344,6 +3798,26 @@ class SimulationLog:
         RunMetrics over t >= window_start (default 5 s: leaves out the start-up transient).
         """
     @property
+    def allocation_fallbacks(self) -> int:
+        """
+        steps on which the attitude optimiser failed and the bounded analytical solution flew
+        """
+    @property
+    def allocation_iterations(self) -> typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 1]"]:
+        """
+        (N,) optimiser iterations (0 with the analytical allocation)
+        """
+    @property
+    def attitude_command(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 4]"]:
+        """
+        (N, 4) allocator output phi_r, theta_r, psi_r [rad], U1 [N], before the reference filter
+        """
+    @property
+    def attitude_covariance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]"]:
+        """
+        (N, 6) EKF covariance diagonal [rad^2 x3, (rad/s)^2 x3] (NaN without the EKF)
+        """
+    @property
     def body_rates(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
         """
         (N, 3) true body rates [rad/s]
@@ -3379,9 +3853,34 @@ class SimulationLog:
         (N, 3) true Euler angles [rad]
         """
     @property
+    def euler_acceleration_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+        """
+        (N, 3) estimated Euler accelerations [rad/s^2] (zero from the pass-through estimator)
+        """
+    @property
+    def euler_accelerations(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+        """
+        (N, 3) true Euler accelerations [rad/s^2]
+        """
+    @property
+    def euler_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+        """
+        (N, 3) estimated Euler angles [rad]
+        """
+    @property
+    def euler_rate_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+        """
+        (N, 3) estimated Euler rates [rad/s]
+        """
+    @property
     def euler_reference(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
         """
         (N, 3) filtered reference [rad]
+        """
+    @property
+    def gyro_bias_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+        """
+        (N, 3) estimated gyro bias [rad/s] (NaN with the pass-through estimator)
         """
     @property
     def message(self) -> str:
@@ -3392,6 +3891,11 @@ class SimulationLog:
     def position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
         """
         (N, 3) true position [m]
+        """
+    @property
+    def rate_covariance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]"]:
+        """
+        (N, 6) rate KF covariance diagonal [(rad/s)^2 x3, (rad/s^2)^2 x3] (NaN without the KF)
         """
     @property
     def reference_position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
@@ -3411,7 +3915,7 @@ class SimulationLog:
     @property
     def status(self) -> typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 1]"]:
         """
-        (N,) bits: 1 position controller saturated, 2 a rotor clipped
+        (N,) bits: 1 position controller saturated, 2 a rotor clipped, 4 allocation fell back
         """
     @property
     def steps(self) -> int:
@@ -3471,9 +3975,25 @@ class VelocityDob:
         """
         Latest estimate [rad/s^2].
         """
+def allocation_jacobian(z: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], nominal_mass: typing.SupportsFloat | typing.SupportsIndex = 1.15) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 4]"]:
+    """
+    dB/dz (3, 4) at z = [phi, theta, psi, U1].
+    """
+def allocation_output(z: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], nominal_mass: typing.SupportsFloat | typing.SupportsIndex = 1.15, gravity: typing.SupportsFloat | typing.SupportsIndex = 9.8) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+    """
+    B(z) of eq 5.4 = R(phi, theta, psi) e_z U1 / m_n - g e_z [m/s^2] for z = [phi, theta, psi, U1].
+    """
+def analytical_allocation() -> AttitudeAllocatorParams:
+    """
+    AttitudeAllocatorParams with method 'analytical' (what the chapter 7 presets use).
+    """
 def attitude_coupling(euler_rates: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], inertia: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
     """
     Gamma of eq 7.20-7.22 [rad/s^2] from Euler rates [rad/s] and inertias [kg m^2].
+    """
+def benchmark_allocation(method: typing.Any, calls: typing.SupportsInt | typing.SupportsIndex = 200000, seed: typing.SupportsInt | typing.SupportsIndex = 1, repetitions: typing.SupportsInt | typing.SupportsIndex = 3, dt: typing.SupportsFloat | typing.SupportsIndex = 0.001) -> dict:
+    """
+    Time one allocation method ('analytical', 'slsqp', 'fast', default AttitudeAllocatorParams otherwise) over helix_allocation_commands(calls) in C++, warm started; yaw reference 3.5 deg. Returns a dict: microseconds_per_call (best repetition), mean_iterations, bound_share, fallbacks, calls, repetitions.
     """
 def body_rate_matrix(euler: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 3]"]:
     """
@@ -3498,6 +4018,10 @@ def euler_rate_matrix(euler: typing.Annotated[numpy.typing.ArrayLike, numpy.floa
 def heading_from_magnetometer(mag_body: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], roll: typing.SupportsFloat | typing.SupportsIndex, pitch: typing.SupportsFloat | typing.SupportsIndex, declination: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> float:
     """
     Tilt-compensated heading psi [rad] in (-pi, pi] from the body field: atan2(-m_h.y, m_h.x) + declination with m_h = Ry(pitch) Rx(roll) mag_body.
+    """
+def helix_allocation_commands(n: typing.SupportsInt | typing.SupportsIndex, dt: typing.SupportsFloat | typing.SupportsIndex = 0.001, seed: typing.SupportsInt | typing.SupportsIndex = 1) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    """
+    (n, 3) virtual controls mu [m/s^2] along the default helix plus coloured noise: the command sequence the allocation benchmark uses.
     """
 def magnetic_dip(mag_body: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], roll: typing.SupportsFloat | typing.SupportsIndex, pitch: typing.SupportsFloat | typing.SupportsIndex) -> float:
     """

@@ -1,10 +1,10 @@
-"""The ``quadrobust`` command line.
+"""The ``quadrobust`` command line: reproduce the thesis, run, sweep and benchmark.
 
-Until the controllers land (chapter 7 issue), the main job is ``quadrobust
-hover``: it flies the plant open loop at the hover thrust, first in calm air
-(where it must stay put) and then under Dryden gusts plus the thesis's eq 8.1
-periodic disturbance (where, with no controller, it is blown away), samples the
-IMU at hover, and prints what it did.
+``quadrobust reproduce --out DIR`` is the main job: every thesis experiment the
+library has (Tables 8.2-8.7) with figures, into DIR/report.md. ``run`` flies one
+preset and prints its metrics, ``sweep`` runs a parameter grid, ``bench`` measures
+the simulator and the attitude allocators, and ``hover`` is the open-loop plant demo
+(calm air, then Dryden gusts plus eq 8.1 with no controller).
 """
 
 from __future__ import annotations
@@ -83,21 +83,39 @@ def _print_hover(r: dict) -> None:
 def _run(args: argparse.Namespace) -> dict:
     from . import experiments
 
-    scenario = experiments.configure(experiments.preset(args.preset), args.dob,
-                                     n_bandpass=args.n_bandpass, bandwidth=args.bandwidth,
-                                     order=args.order, cutoff=args.cutoff)
+    base = experiments.preset(args.preset)
+    dob = args.dob
+    if dob is None and any(v is not None for v in (args.n_bandpass, args.bandwidth, args.order,
+                                                   args.cutoff)):
+        dob = "classical" if args.preset == "helix_af" else "thesis"  # the preset's kind
+    # the attitude stack first: configure() then knows whether there is an attitude DOB
+    scenario = experiments.configure_stack(base, attitude=args.attitude, allocation=args.allocation)
+    if dob is not None:
+        scenario = experiments.configure(scenario, dob, n_bandpass=args.n_bandpass,
+                                         bandwidth=args.bandwidth, order=args.order,
+                                         cutoff=args.cutoff)
     scenario.seed = args.seed
     if args.duration is not None:
         scenario.duration = args.duration
     scenario.validate()
     report = experiments.run_summary(scenario, window_start=min(5.0, 0.25 * scenario.duration))
-    report.update(preset=args.preset, dob=args.dob, seed=args.seed)
+    report.update(preset=args.preset, seed=args.seed,
+                  dob=dob if dob is not None else "preset",
+                  attitude=_attitude_name(scenario), allocation=scenario.allocation.method.name,
+                  estimator=scenario.estimator_kind.name)
     return report
 
 
+def _attitude_name(scenario) -> str:
+    if scenario.attitude_controller == qr.AttitudeControllerKind.sliding_mode:
+        return "smc"
+    return "nested-af" if scenario.nested_attitude.k_lambda > 0 else "nested"
+
+
 def _print_run(r: dict) -> None:
-    print(f"quadrobust run {r['preset']} --dob {r['dob']} (seed {r['seed']}): {r['steps']} steps "
-          f"in {r['wall_seconds']:.3f} s, status: {r['status']}")
+    print(f"quadrobust run {r['preset']} --dob {r['dob']} --attitude {r['attitude']} "
+          f"--allocation {r['allocation']} (seed {r['seed']}, estimator {r['estimator']}): "
+          f"{r['steps']} steps in {r['wall_seconds']:.3f} s, status: {r['status']}")
     print("        " + "".join(f"{k:>11}" for k in ("x m", "y m", "z m", "phi deg", "theta deg",
                                                     "psi deg")))
     for stat in ("rms", "max"):
@@ -107,18 +125,45 @@ def _print_run(r: dict) -> None:
           f"95 % ellipse {r['xy_ellipse_area']:.4f} m^2")
 
 
-def _bench(args: argparse.Namespace) -> dict:
-    from . import experiments
-
-    scenario = experiments.configure(experiments.preset("hover"), "thesis", n_bandpass=5)
-    scenario.duration = args.duration
+def _best_steps_per_second(scenario, repeat: int) -> tuple[int, float]:
     best = math.inf
-    for _ in range(args.repeat):
+    for _ in range(repeat):
         log = _core_simulate(scenario)
         best = min(best, log.wall_seconds)
-    steps = int(log.steps)
-    return {"preset": "hover", "dob": "thesis N=5", "steps": steps, "best_wall_seconds": best,
-            "steps_per_second": steps / best, "repeat": args.repeat}
+    return int(log.steps), best
+
+
+def _bench(args: argparse.Namespace) -> dict:
+    """Every variant in one run of the program, so they share the machine's state."""
+    from . import experiments
+
+    cases = [("hover (ch. 7), thesis DOB N=5",
+              experiments.configure(experiments.preset("hover"), "thesis", n_bandpass=5))]
+    helix_af = experiments.preset("helix_af")
+    for method in experiments.ALLOCATION_METHODS:
+        cases.append((f"helix_af (ch. 6), {method} allocation",
+                      experiments.configure_stack(helix_af, allocation=method)))
+    simulator = []
+    for label, scenario in cases:
+        scenario.duration = args.duration
+        steps, best = _best_steps_per_second(scenario, args.repeat)
+        simulator.append({"case": label, "steps": steps, "best_wall_seconds": best,
+                          "steps_per_second": steps / best})
+    allocation = []
+    for method in experiments.ALLOCATION_METHODS:
+        timing = qr.benchmark_allocation(method, args.allocations, seed=1)
+        allocation.append({"method": method, **timing})
+    return {"repeat": args.repeat, "simulator": simulator, "allocation": allocation}
+
+
+def _print_bench(r: dict) -> None:
+    print(f"quadrobust bench (one thread, best of {r['repeat']}):")
+    for row in r["simulator"]:
+        print(f"  {row['case']:<40} {row['steps_per_second']:>12,.0f} closed-loop steps/s")
+    print("  attitude allocation on helix commands (warm-started, C++ loop):")
+    for row in r["allocation"]:
+        print(f"  {row['method']:<12} {row['microseconds_per_call']:8.3f} us/call, "
+              f"{row['mean_iterations']:.2f} iterations, {row['fallbacks']} fallbacks")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -136,9 +181,17 @@ def build_parser() -> argparse.ArgumentParser:
     hover.add_argument("--json", action="store_true", help="print one JSON object")
 
     run = sub.add_parser("run", help="one closed-loop run of a thesis preset; prints the metrics")
-    run.add_argument("preset", choices=["hover", "helix"])
+    run.add_argument("preset", choices=["hover", "helix", "helix_af"],
+                     help="hover/helix: section 8.2 (chapter 7 stack); helix_af: section 8.1 "
+                          "(chapter 6 stack)")
     run.add_argument("--dob", choices=["none", "classical", "binomial", "thesis", "notch", "oracle"],
-                     default="thesis", help="disturbance observer variant (default thesis)")
+                     help="disturbance observer variant (default: the preset's)")
+    run.add_argument("--attitude", choices=["nested-af", "nested", "smc"],
+                     help="attitude controller: nested loops with / without acceleration feedback, "
+                          "or sliding mode (default: the preset's)")
+    run.add_argument("--allocation", choices=["analytical", "slsqp", "fast"],
+                     help="reference angles: closed form with fixed yaw, NLopt SLSQP, or the fast "
+                          "solver (default: the preset's)")
     run.add_argument("--n-bandpass", type=int, help="band-pass count N (thesis, notch)")
     run.add_argument("--bandwidth", type=float, help="band-pass bandwidth 2 sigma [rad/s]")
     run.add_argument("--order", type=int, help="binomial order k")
@@ -147,10 +200,24 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, help="run length [s] (default: the preset's 20 s)")
     run.add_argument("--json", action="store_true", help="print one JSON object")
 
-    bench = sub.add_parser("bench", help="closed-loop steps per second of the hover preset (N = 5)")
+    bench = sub.add_parser("bench", help="closed-loop steps/s of the presets and microseconds per "
+                                         "attitude allocation")
     bench.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run")
     bench.add_argument("--repeat", type=int, default=10, help="runs; the best is reported (default 10)")
+    bench.add_argument("--allocations", type=int, default=200000,
+                       help="allocations timed per method (default 200000)")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
+
+    rep = sub.add_parser("reproduce", help="every thesis experiment (Tables 8.2-8.7), figures and "
+                                           "Q designs into DIR/report.md")
+    rep.add_argument("--out", required=True, help="output directory")
+    rep.add_argument("--quick", action="store_true", help="2 seeds of 10 s runs (under 20 s)")
+    rep.add_argument("--seeds", type=int, help="seeds per variant (default 10, quick 2)")
+    rep.add_argument("--workers", type=int, help="threads (default: one per core)")
+    rep.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    from .sweep_cli import add_sweep_parser
+    add_sweep_parser(sub)
     return parser
 
 
@@ -169,14 +236,24 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "bench":
             if args.repeat < 1 or not args.duration > 0:
                 parser.error("--repeat must be >= 1 and --duration > 0")
+            if args.allocations < 1:
+                parser.error("--allocations must be >= 1")
             report = _bench(args)
-            if args.json:
-                print(json.dumps(report))
-            else:
-                print(f"quadrobust bench: hover preset, thesis DOB N = 5, {report['steps']} steps: "
-                      f"{report['steps_per_second']:,.0f} closed-loop steps/s "
-                      f"(best of {report['repeat']}, one thread)")
-    except (ValueError, qr.DivergenceError) as err:
+            print(json.dumps(report)) if args.json else _print_bench(report)
+        elif args.command == "reproduce":
+            if args.seeds is not None and args.seeds < 1:
+                parser.error("--seeds must be >= 1")
+            if args.workers is not None and args.workers < 1:
+                parser.error("--workers must be >= 1")
+            from .reproduce import reproduce
+            path = reproduce(args.out, quick=args.quick,
+                             seeds=range(1, args.seeds + 1) if args.seeds else None,
+                             workers=args.workers, progress=False if args.no_progress else None)
+            print(f"quadrobust reproduce: wrote {path}")
+        elif args.command == "sweep":
+            from .sweep_cli import run_sweep_command
+            return run_sweep_command(args)
+    except (ValueError, OSError, qr.DivergenceError) as err:
         print(f"quadrobust: error: {err}", file=sys.stderr)
         return 2
     return 0

@@ -28,13 +28,87 @@ _LABELS = {"x": "e_X m", "y": "e_Y m", "z": "e_Z m",
            "phi": "e_phi deg", "theta": "e_theta deg", "psi": "e_psi deg"}
 
 
+#: Preset names accepted by :func:`preset` and ``quadrobust run``.
+PRESETS = ("hover", "helix", "helix_af")
+
+#: Attitude stacks accepted by :func:`configure_stack` and ``quadrobust run --attitude``.
+ATTITUDE_VARIANTS = ("nested-af", "nested", "smc")
+
+#: Allocation methods accepted by :func:`configure_stack` and ``--allocation``.
+ALLOCATION_METHODS = ("analytical", "slsqp", "fast")
+
+
 def preset(name: str) -> _core.Scenario:
-    """The ``hover`` or ``helix`` preset of thesis section 8.2."""
+    """A fresh copy of a preset scenario.
+
+    Parameters
+    ----------
+    name : {'hover', 'helix', 'helix_af'}
+        ``hover`` and ``helix`` are thesis section 8.2 (chapter 7 stack: analytical
+        reference angles, sliding-mode attitude control, both DOBs, eq 8.1/8.2 periodic
+        disturbances); ``helix_af`` is section 8.1 (chapter 6 stack: EKF + KF cascade,
+        SLSQP reference angles, nested loops with acceleration feedback, Dryden gusts
+        only).
+
+    Returns
+    -------
+    Scenario
+    """
     if name == "hover":
         return _core.Scenario.hover()
     if name == "helix":
         return _core.Scenario.helix()
-    raise ValueError(f"preset ({name!r}) must be 'hover' or 'helix'")
+    if name == "helix_af":
+        return _core.Scenario.helix_af()
+    raise ValueError(f"preset ({name!r}) must be one of {', '.join(PRESETS)}")
+
+
+def configure_stack(scenario: _core.Scenario, attitude: str | None = None,
+                    allocation: str | None = None) -> _core.Scenario:
+    """A copy of ``scenario`` with another attitude controller and/or allocation method.
+
+    Parameters
+    ----------
+    attitude : {'nested-af', 'nested', 'smc'}, optional
+        ``nested-af``: the nested angle/rate/acceleration loops of eq 6.26-6.31 with the
+        default acceleration-feedback gain k_Lambda, flying on the EKF + KF cascade (the
+        velocity DOB is switched off: the loops reject attitude disturbances by
+        acceleration feedback). ``nested``: the same with k_Lambda = 0 (thesis Table
+        8.3, "without AF"), still on the cascade. ``smc``: the chapter 7 sliding-mode
+        controller with the scenario's velocity-DOB setting. None keeps the scenario's.
+    allocation : {'analytical', 'slsqp', 'fast'}, optional
+        How reference angles and thrust follow from the position loop: the closed form
+        with psi fixed (thesis section 6.1), NLopt SLSQP on eq 5.1-5.7, or our dedicated
+        box-constrained Gauss-Newton solver of the same problem. None keeps the scenario's.
+
+    Returns
+    -------
+    Scenario
+        Validated copy; the input is not modified.
+    """
+    s = copy.deepcopy(scenario)
+    if attitude is not None:
+        if attitude not in ATTITUDE_VARIANTS:
+            raise ValueError(f"attitude ({attitude!r}) must be one of {', '.join(ATTITUDE_VARIANTS)}")
+        if attitude == "smc":
+            s.attitude_controller = "sliding_mode"
+        else:
+            s.attitude_controller = "nested"
+            s.estimator_kind = "cascade"
+            dob = s.attitude_dob
+            dob.mode = "none"
+            s.attitude_dob = dob
+            nested = s.nested_attitude
+            nested.k_lambda = (_core.NestedAttitudeParams().k_lambda if attitude == "nested-af" else 0.0)
+            s.nested_attitude = nested
+    if allocation is not None:
+        if allocation not in ALLOCATION_METHODS:
+            raise ValueError(f"allocation ({allocation!r}) must be one of {', '.join(ALLOCATION_METHODS)}")
+        a = s.allocation
+        a.method = allocation
+        s.allocation = a
+    s.validate()
+    return s
 
 
 def configure(scenario: _core.Scenario, dob: str = "thesis", *, n_bandpass: int | None = None,
@@ -48,7 +122,8 @@ def configure(scenario: _core.Scenario, dob: str = "thesis", *, n_bandpass: int 
         ``classical`` is Q = g/(s+g); ``binomial`` 1 - Q = (s/(s+g))^order;
         ``thesis`` the low-pass plus band-pass bank of eq 4.5/4.6; ``notch`` our
         variant with exact zeros of 1 - Q at the harmonics; ``oracle`` feeds the
-        true lumped disturbance forward.
+        true lumped disturbance forward. With the nested attitude controller
+        (chapter 6) only the position DOB is set: those loops have no attitude DOB.
     n_bandpass, bandwidth : int, float, optional
         Band-pass count N and bandwidth 2 sigma [rad/s] (thesis, notch); default: the
         preset's (N = 5, 2 sigma = 30), for the notch 2 sigma = 20.
@@ -60,7 +135,12 @@ def configure(scenario: _core.Scenario, dob: str = "thesis", *, n_bandpass: int 
     if dob not in DOB_VARIANTS:
         raise ValueError(f"dob ({dob!r}) must be one of {', '.join(DOB_VARIANTS)}")
     s = copy.deepcopy(scenario)
-    for slot in (s.position_dob, s.attitude_dob):
+    # The nested loops of chapter 6 take no attitude-DOB estimate (they use acceleration
+    # feedback), so with them only the position DOB is set.
+    slots = [s.position_dob]
+    if s.attitude_controller != _core.AttitudeControllerKind.nested:
+        slots.append(s.attitude_dob)
+    for slot in slots:
         if dob in ("none", "oracle"):
             slot.mode = dob
             continue
@@ -125,6 +205,21 @@ def with_seed(scenario: _core.Scenario, seed: int) -> _core.Scenario:
 # ---- the thesis's tables ---------------------------------------------------------------
 
 THESIS_TABLES = {
+    # Tables 8.2-8.3 (section 8.1, chapter 6 stack on the helix): (proposed, other).
+    "8.2": {"columns": ("Proposed Method", "Analytical Method"), "rows": {
+        ("rms", "x"): (0.04, 0.06), ("max", "x"): (0.09, 0.12),
+        ("rms", "y"): (0.1, 0.37), ("max", "y"): (0.243, 0.51),
+        ("rms", "z"): (0.048, 0.003), ("max", "z"): (0.03, 0.009),
+        ("rms", "phi"): (4.6, 5.22), ("max", "phi"): (11.04, 12.93),
+        ("rms", "theta"): (4.94, 5.14), ("max", "theta"): (12.3, 13.9),
+        ("rms", "psi"): (0.07, 0.1), ("max", "psi"): (0.7, 0.84)}},
+    "8.3": {"columns": ("with AF", "without AF"), "rows": {
+        ("rms", "x"): (0.075, 0.086), ("max", "x"): (0.21, 0.235),
+        ("rms", "y"): (0.05, 0.14), ("max", "y"): (0.12, 0.32),
+        ("rms", "z"): (0.028, 0.029), ("max", "z"): (0.04, 0.041),
+        ("rms", "phi"): (4.64, 5.58), ("max", "phi"): (8.25, 11.27),
+        ("rms", "theta"): (4.93, 5.75), ("max", "theta"): (11.48, 14.06),
+        ("rms", "psi"): (3.43, 3.48), ("max", "psi"): (3.73, 4.17)}},
     # criteria: (DOB, proposed A, proposed B); Tables 8.4-8.7 of the thesis.
     "8.4": {"columns": ("DOB", "5 BPFs", "3 BPFs"), "rows": {
         ("rms", "x"): (0.24, 0.1, 0.13), ("max", "x"): (0.33, 0.12, 0.24),
@@ -170,13 +265,40 @@ _OUR_COLUMNS = {
 }
 _OUR_COLUMNS["8.6"] = _OUR_COLUMNS["8.4"]
 _OUR_COLUMNS["8.7"] = _OUR_COLUMNS["8.5"]
-_TABLE_PRESET = {"8.4": "hover", "8.5": "hover", "8.6": "helix", "8.7": "helix"}
+# Tables 8.2-8.3 vary the chapter 6 stack, not the DOB: configure_stack() keywords.
+_OUR_STACK_COLUMNS = {
+    "8.2": [("SLSQP", {"allocation": "slsqp"}), ("analytical psi*=3.5deg", {"allocation": "analytical"}),
+            ("fast solver", {"allocation": "fast"})],
+    "8.3": [("with AF", {"attitude": "nested-af"}), ("without AF", {"attitude": "nested"})],
+}
+_TABLE_PRESET = {"8.2": "helix_af", "8.3": "helix_af", "8.4": "hover", "8.5": "hover",
+                 "8.6": "helix", "8.7": "helix"}
 
 
 def thesis_table(table: str, seeds: Iterable[int] = range(3), duration: float | None = None,
                  workers: int | None = None):
-    """Table 8.4, 8.5, 8.6 or 8.7 as a pandas DataFrame: our mean and spread over
-    seeds for each variant, with the thesis's published numbers beside them."""
+    """One of the thesis's chapter 8 tables as a pandas DataFrame: our mean and spread
+    over seeds for each variant, with the thesis's published numbers beside them.
+
+    Parameters
+    ----------
+    table : {'8.2', '8.3', '8.4', '8.5', '8.6', '8.7'}
+        8.2: SLSQP vs analytical reference angles (and our fast solver); 8.3: with vs
+        without acceleration feedback (both on the ``helix_af`` preset); 8.4-8.7: the DOB
+        variants on ``hover`` (8.4, 8.5) and ``helix`` (8.6, 8.7).
+    seeds : iterable of int
+        One run per seed and column.
+    duration : float, optional
+        Shorter runs for quick looks [s]; metrics always start at 5 s.
+    workers : int, optional
+        Threads (default: the executor's default).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Rows 'RMS(e_X m)' ... 'Max(e_psi deg)'; columns '<variant> mean', '<variant> std'
+        and 'thesis <column>'.
+    """
     import pandas as pd
 
     if table not in THESIS_TABLES:
@@ -185,8 +307,13 @@ def thesis_table(table: str, seeds: Iterable[int] = range(3), duration: float | 
     if duration is not None:
         base.duration = duration
     seeds = list(seeds)
-    columns = _OUR_COLUMNS[table]
-    jobs = [with_seed(configure(base, **kw), seed) for _, kw in columns for seed in seeds]
+    if table in _OUR_STACK_COLUMNS:
+        columns = _OUR_STACK_COLUMNS[table]
+        make = configure_stack
+    else:
+        columns = _OUR_COLUMNS[table]
+        make = configure
+    jobs = [with_seed(make(base, **kw), seed) for _, kw in columns for seed in seeds]
     results = run_many(jobs, workers)
     rows = list(THESIS_TABLES[table]["rows"])
     data = {}

@@ -130,9 +130,12 @@ def test_cli_run_json(capsys):
 
 
 def test_cli_bench_json(capsys):
-    assert main(["bench", "--duration", "2", "--repeat", "1", "--json"]) == 0
+    assert main(["bench", "--duration", "2", "--repeat", "1", "--allocations", "2000", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert r["steps"] == 2000 and r["steps_per_second"] > 0
+    assert [row["steps"] for row in r["simulator"]] == [2000] * 4
+    assert all(row["steps_per_second"] > 0 for row in r["simulator"])
+    assert [row["method"] for row in r["allocation"]] == ["analytical", "slsqp", "fast"]
+    assert all(row["microseconds_per_call"] > 0 and row["calls"] == 2000 for row in r["allocation"])
 
 
 @pytest.mark.parametrize("args", [["run", "hover", "--dob", "kalman"], ["run", "square"],

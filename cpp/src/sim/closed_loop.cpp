@@ -3,11 +3,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <vector>
 
 #include "quadrobust/common/validation.hpp"
+#include "quadrobust/control/attitude_allocator.hpp"
+#include "quadrobust/control/nested_attitude_controller.hpp"
 #include "quadrobust/control/sliding_mode_attitude.hpp"
+#include "quadrobust/estimation/cascade_estimator.hpp"
 #include "quadrobust/environment/periodic_sampler.hpp"
 #include "quadrobust/model/quadrotor.hpp"
 #include "quadrobust/model/rotations.hpp"
@@ -31,10 +35,28 @@ SimulationLog simulate(const Scenario& sc) {
   WindField wind(sc.wind, dt, sc.seed);
   Imu imu(sc.imu, dt, sc.seed);
   PositionSensor position_sensor(sc.position_sensor, sc.seed);
-  PassThroughEstimator estimator(sc.estimator, dt, sc.seed);
+  // Interchangeable components: the scenario picks one of each; std::optional keeps
+  // them on the stack and the per-step dispatch is one predictable branch.
+  const bool use_cascade = sc.estimator_kind == EstimatorKind::cascade;
+  std::optional<PassThroughEstimator> pass_through;
+  std::optional<CascadeEstimator> cascade;
+  if (use_cascade) {
+    cascade.emplace(sc.cascade, dt);
+  } else {
+    pass_through.emplace(sc.estimator, dt, sc.seed);
+  }
   PositionController position_controller(sc.position_control, dt);
+  std::optional<AttitudeAllocator> allocator;
+  if (sc.allocation.method != AllocationMethod::analytical) allocator.emplace(sc.allocation, dt);
   ReferenceAngleFilter reference_filter(sc.reference_filter, dt);
-  SlidingModeAttitudeController attitude_controller(sc.attitude_control, dt);
+  const bool use_nested = sc.attitude_controller == AttitudeControllerKind::nested;
+  std::optional<SlidingModeAttitudeController> sliding_mode;
+  std::optional<NestedAttitudeController> nested;
+  if (use_nested) {
+    nested.emplace(sc.nested_attitude, dt);
+  } else {
+    sliding_mode.emplace(sc.attitude_control, dt);
+  }
   std::optional<AccelerationDob> position_dob;
   std::optional<VelocityDob> attitude_dob;
   if (sc.position_dob.mode == DobMode::observer) position_dob.emplace(sc.position_dob.q, dt);
@@ -47,9 +69,18 @@ SimulationLog simulate(const Scenario& sc) {
   const double yaw0 = sc.position_control.yaw_reference;
   QuadrotorState x = plant.hover_state(ref0.position, yaw0);
   x.velocity() = ref0.velocity;
-  estimator.reset(ref0.position, ref0.velocity, sc.seed);
+  if (use_cascade) {
+    // The EKF starts at the true (level) attitude and a zero gyro-bias estimate: the
+    // biases are what it has to find.
+    cascade->reset(ref0.position, ref0.velocity, Eigen::Vector3d(0.0, 0.0, yaw0));
+  } else {
+    pass_through->reset(ref0.position, ref0.velocity, sc.seed);
+  }
   reference_filter.reset(Eigen::Vector3d(0.0, 0.0, yaw0));
   Eigen::Vector4d applied_controls(nominal_mass * g, 0.0, 0.0, 0.0);
+  if (allocator) allocator->reset(Eigen::Vector4d(0.0, 0.0, yaw0, nominal_mass * g));
+  const Vector6d no_covariance = Vector6d::Constant(std::numeric_limits<double>::quiet_NaN());
+  const Eigen::Vector3d no_bias = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   double applied_specific_thrust = g;  // U1 / m_n realised over the last step [m/s^2]
   PlantInput input;
   input.rotor_speed_command = mixer.allocate(applied_controls).rotor_speeds;
@@ -71,10 +102,13 @@ SimulationLog simulate(const Scenario& sc) {
     const ImuMeasurement imu_sample = imu.sample(x, dx, true_trig.rotation());
     const Eigen::Vector3d measured_position = position_sensor.sample(x);
     // 3. estimate
-    const StateEstimate& est = estimator.update(x, imu_sample, measured_position);
+    const StateEstimate& est = use_cascade ? cascade->update(imu_sample, measured_position)
+                                           : pass_through->update(x, imu_sample, measured_position);
     // 4. reference and the true lumped disturbances
     const PositionReference ref = next_reference;
     const Eigen::Vector3d true_euler_rates = true_trig.euler_rates(x.body_rates());
+    const Eigen::Vector3d true_euler_accelerations =
+        true_trig.euler_accelerations(x.body_rates(), dx.segment<3>(9));
     Vector6d true_disturbance;
     // The thrust realised over the last step acts along the body z axis of the attitude
     // the vehicle actually has, so that is where the nominal model puts it: the lumped
@@ -82,7 +116,7 @@ SimulationLog simulate(const Scenario& sc) {
     Eigen::Vector3d nominal_acceleration_true = true_trig.body_z() * applied_specific_thrust;
     nominal_acceleration_true.z() -= g;
     true_disturbance.head<3>() = dx.segment<3>(3) - nominal_acceleration_true;
-    true_disturbance.tail<3>() = true_trig.euler_accelerations(x.body_rates(), dx.segment<3>(9)) -
+    true_disturbance.tail<3>() = true_euler_accelerations -
                                  applied_controls.tail<3>().cwiseQuotient(nominal_inertia) -
                                  attitude_coupling(true_euler_rates, nominal_inertia);
     // 5-6. position loop
@@ -96,7 +130,19 @@ SimulationLog simulate(const Scenario& sc) {
     }
     const PositionControlOutput pos = position_controller.update(ref, est.position, est.velocity,
                                                                  estimate.head<3>());
-    const AttitudeReference att_ref = reference_filter.update(pos.attitude_reference);
+    // 6b. reference angles and thrust: the closed form inside the position controller, or
+    // the chapter 5 optimiser on the same mu.
+    Eigen::Vector4d command(pos.attitude_reference.x(), pos.attitude_reference.y(),
+                            pos.attitude_reference.z(), pos.thrust);
+    int allocation_iterations = 0;
+    bool allocation_fell_back = false;
+    if (allocator) {
+      const AllocationResult a = allocator->allocate(pos.mu_requested, sc.position_control.yaw_reference);
+      command = a.z;
+      allocation_iterations = a.iterations;
+      allocation_fell_back = a.fell_back;
+    }
+    const AttitudeReference att_ref = reference_filter.update(command.head<3>());
     // 7-8. attitude loop
     if (attitude_dob) {
       estimate.tail<3>() = attitude_dob->update(
@@ -105,13 +151,18 @@ SimulationLog simulate(const Scenario& sc) {
     } else if (sc.attitude_dob.mode == DobMode::oracle) {
       estimate.tail<3>() = true_disturbance.tail<3>();
     }
-    const SlidingModeOutput att = attitude_controller.update(att_ref, est.euler, est.euler_rates,
-                                                             estimate.tail<3>());
-    // 9. allocation; the realised command goes back to the observers
-    const Eigen::Vector4d requested(pos.thrust, att.torque.x(), att.torque.y(), att.torque.z());
+    const Eigen::Vector3d torque =
+        use_nested ? nested->update(att_ref, est.euler, est.euler_rates, est.euler_accelerations).torque
+                   : sliding_mode->update(att_ref, est.euler, est.euler_rates, estimate.tail<3>()).torque;
+    // 9. allocation to the rotors; the realised command goes back to the observers
+    const Eigen::Vector4d requested(command(3), torque.x(), torque.y(), torque.z());
     const MixerOutput mix = mixer.allocate_prioritized(requested);
     applied_controls = mix.realised_controls;
-    attitude_controller.apply_realised_torque(applied_controls.tail<3>());
+    if (use_nested) {
+      nested->apply_realised_torque(applied_controls.tail<3>());
+    } else {
+      sliding_mode->apply_realised_torque(applied_controls.tail<3>());
+    }
     applied_specific_thrust = applied_controls(0) / nominal_mass;
     input.rotor_speed_command = mix.rotor_speeds;
 
@@ -127,8 +178,25 @@ SimulationLog simulate(const Scenario& sc) {
     log.rotor_speeds.row(k) = mix.rotor_speeds.transpose();
     log.disturbance.row(k) = true_disturbance.transpose();
     log.disturbance_estimate.row(k) = estimate.transpose();
+    log.euler_accelerations.row(k) = true_euler_accelerations.transpose();
+    log.euler_estimate.row(k) = est.euler.transpose();
+    log.euler_rate_estimate.row(k) = est.euler_rates.transpose();
+    log.euler_acceleration_estimate.row(k) = est.euler_accelerations.transpose();
+    if (use_cascade) {
+      log.gyro_bias_estimate.row(k) = cascade->gyro_bias().transpose();
+      log.attitude_covariance.row(k) = cascade->ekf_covariance_diagonal().transpose();
+      log.rate_covariance.row(k) = cascade->rate_covariance_diagonal().transpose();
+    } else {
+      log.gyro_bias_estimate.row(k) = no_bias.transpose();
+      log.attitude_covariance.row(k) = no_covariance.transpose();
+      log.rate_covariance.row(k) = no_covariance.transpose();
+    }
+    log.attitude_command.row(k) = command.transpose();
+    log.allocation_iterations(k) = allocation_iterations;
+    if (allocation_fell_back) ++log.allocation_fallbacks;
     log.status(k) = (pos.saturated ? kStatusPositionSaturated : 0) |
-                    (mix.saturated() ? kStatusRotorClipped : 0);
+                    (mix.saturated() ? kStatusRotorClipped : 0) |
+                    (allocation_fell_back ? kStatusAllocationFallback : 0);
     log.steps = k + 1;
 
     // 10. plant over [t_k, t_k+1]

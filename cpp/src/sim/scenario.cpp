@@ -31,6 +31,12 @@ void validate_dob(const char* field, const DobSettings& dob, double dt) {
 
 }  // namespace
 
+AttitudeAllocatorParams analytical_allocation() {
+  AttitudeAllocatorParams p;
+  p.method = AllocationMethod::analytical;
+  return p;
+}
+
 void set_position_bandwidth(PositionControllerParams& params, double bandwidth) {
   require_positive("set_position_bandwidth", "bandwidth", bandwidth);
   params.kp.setConstant(3.0 * bandwidth * bandwidth);
@@ -57,12 +63,19 @@ void Scenario::validate() const {
   imu.validate();
   position_sensor.validate();
   estimator.validate();
+  cascade.validate();
   position_control.validate();
+  allocation.validate();
   reference_filter.validate();
   attitude_control.validate();
+  nested_attitude.validate();
   reference.validate();
   require_same("imu.gravity", imu.gravity, "nominal.gravity", nominal.gravity);
   require_same("estimator.gravity", estimator.gravity, "nominal.gravity", nominal.gravity);
+  require_same("cascade.gravity", cascade.gravity, "nominal.gravity", nominal.gravity);
+  require_same("cascade.ekf.gravity", cascade.ekf.gravity, "nominal.gravity", nominal.gravity);
+  require_same("allocation.gravity", allocation.gravity, "nominal.gravity", nominal.gravity);
+  require_same("allocation.nominal_mass", allocation.nominal_mass, "nominal.mass", nominal.mass);
   require_same("position_control.gravity", position_control.gravity, "nominal.gravity",
                nominal.gravity);
   require_same("position_control.nominal_mass", position_control.nominal_mass, "nominal.mass",
@@ -71,12 +84,32 @@ void Scenario::validate() const {
   const char* inertia_fields[] = {"attitude_control.nominal_inertia[0]",
                                   "attitude_control.nominal_inertia[1]",
                                   "attitude_control.nominal_inertia[2]"};
+  const char* nested_inertia_fields[] = {"nested_attitude.nominal_inertia[0]",
+                                         "nested_attitude.nominal_inertia[1]",
+                                         "nested_attitude.nominal_inertia[2]"};
   for (int i = 0; i < 3; ++i) {
     require_same(inertia_fields[i], attitude_control.nominal_inertia(i), "nominal.inertia()",
+                 inertia(i));
+    require_same(nested_inertia_fields[i], nested_attitude.nominal_inertia(i), "nominal.inertia()",
                  inertia(i));
   }
   validate_dob("position_dob", position_dob, dt);
   validate_dob("attitude_dob", attitude_dob, dt);
+  if (attitude_controller == AttitudeControllerKind::nested) {
+    // The nested loops of eq 6.26-6.31 reject attitude disturbances by acceleration
+    // feedback; they have no input for a velocity-DOB estimate (chapter 6 has none).
+    if (attitude_dob.mode != DobMode::none) {
+      throw std::invalid_argument(
+          "Scenario.attitude_dob.mode must be 'none' when Scenario.attitude_controller is 'nested' "
+          "(the nested loops use acceleration feedback instead of the velocity DOB)");
+    }
+    if (nested_attitude.k_lambda > 0.0 && estimator_kind != EstimatorKind::cascade) {
+      throw std::invalid_argument(
+          "Scenario.estimator_kind must be 'cascade' when Scenario.nested_attitude.k_lambda (" +
+          format_value(nested_attitude.k_lambda) +
+          ") > 0: acceleration feedback needs the estimated Euler accelerations of the KF");
+    }
+  }
 }
 
 // ---- Presets: every number the thesis leaves open, chosen once ---------------------
@@ -118,6 +151,18 @@ Scenario Scenario::hover() {
   s.estimator.attitude_bias = Eigen::Vector3d(0.003, -0.002, 0.0);
   s.estimator.gravity = s.nominal.gravity;
   s.estimator.observer_bandwidth = 10.0;
+  // The chapter 6 cascade, used when a run switches estimator_kind to 'cascade' (helix_af
+  // does): same observer bandwidth, and the settings below (cascade_estimator.hpp).
+  s.cascade.observer_bandwidth = s.estimator.observer_bandwidth;
+  s.cascade.gravity = s.nominal.gravity;
+  s.cascade.ekf.gravity = s.nominal.gravity;
+  s.cascade.acceleration_aiding_bandwidth = 20.0;  // 10x the position loop; see cascade_estimator.hpp
+  // The run starts level and at rest (a ground alignment): P0 of the angles 0.01 rad.
+  // Accelerometer noise 2 m/s^2 covers what the aiding cannot remove (its lag in gusts
+  // and manoeuvres); with the EKF default 0.5 the closed loop oscillated and diverged on
+  // the helix (README, "Chapter 6 estimator in closed loop", lists the scan).
+  s.cascade.ekf.initial_angle_std = 0.01;
+  s.cascade.ekf.accel_noise_std = 2.0;
 
   s.position_control.nominal_mass = s.nominal.mass;
   s.position_control.gravity = s.nominal.gravity;
@@ -129,6 +174,7 @@ Scenario Scenario::hover() {
   s.reference_filter.natural_frequency = 10.0;
   s.reference_filter.damping = 1.0;
   s.attitude_control.nominal_inertia = s.nominal.inertia();
+  s.nested_attitude.nominal_inertia = s.nominal.inertia();
 
   s.position_dob.mode = DobMode::observer;
   s.position_dob.q.kind = QFilterKind::thesis;
@@ -162,6 +208,34 @@ Scenario Scenario::helix() {
   s.reference.radius = 2.0;
   s.reference.angular_rate = 0.5;
   s.reference.climb_rate = 0.2;
+  return s;
+}
+
+// Chapter 6 helix (thesis section 8.1, Tables 8.2-8.3): the same vehicle, helix, gusts,
+// sensors and mass error as helix(), without the eq 8.1/8.2 periodic terms (section 8.1
+// names only the Dryden disturbances). Flown by the chapter 6 stack:
+//  - estimator: the EKF + KF cascade as configured in hover() (noise levels from the
+//    ImuParams above; see cascade_estimator.hpp), position observer as before, tilt
+//    aided by a position-only acceleration estimate (w_a = 20 rad/s, 10x the position
+//    loop): without it the thesis's accelerometer model lets the closed loop oscillate
+//    and diverge (cascade_estimator.hpp explains why);
+//  - reference angles: SLSQP on eq 5.1-5.7 (AttitudeAllocatorParams defaults: bounds and
+//    rate limits documented in attitude_allocator.hpp), yaw held at psi* by its weight;
+//  - attitude: nested loops with acceleration feedback (NestedAttitudeParams defaults);
+//  - position: the same PID with the classical acceleration DOB, Q = g/(s + g), g = 10 rad/s.
+Scenario Scenario::helix_af() {
+  Scenario s = helix();
+  s.periodic = PeriodicDisturbance{};
+  s.estimator_kind = EstimatorKind::cascade;
+  s.allocation = AttitudeAllocatorParams{};
+  s.allocation.method = AllocationMethod::slsqp;
+  s.allocation.nominal_mass = s.nominal.mass;
+  s.allocation.gravity = s.nominal.gravity;
+  s.attitude_controller = AttitudeControllerKind::nested;
+  s.position_dob.mode = DobMode::observer;
+  s.position_dob.q.kind = QFilterKind::thesis;
+  s.position_dob.q.n_bandpass = 0;
+  s.attitude_dob.mode = DobMode::none;
   return s;
 }
 

@@ -37,6 +37,7 @@ struct StateEstimate {
   Eigen::Vector3d acceleration = Eigen::Vector3d::Zero();    ///< [m/s^2] world, gravity removed
   Eigen::Vector3d euler = Eigen::Vector3d::Zero();           ///< [rad]
   Eigen::Vector3d euler_rates = Eigen::Vector3d::Zero();     ///< [rad/s]
+  Eigen::Vector3d euler_accelerations = Eigen::Vector3d::Zero(); ///< [rad/s^2]
   Eigen::Vector3d body_rates = Eigen::Vector3d::Zero();      ///< [rad/s]
   Eigen::Vector3d thrust_axis = Eigen::Vector3d::UnitZ();    ///< body z axis in the world, R(euler) e_z
 };

@@ -4,7 +4,11 @@
 //
 // The presets hover() and helix() are the thesis's section 8.2 experiments:
 // Dryden gusts + eq 8.1 on position + eq 8.2 on attitude + sensor noise and
-// biases + 15 % mass error. Every number the thesis does not give is chosen in
+// biases + 15 % mass error, flown by the chapter 7 stack (analytical reference
+// angles, sliding-mode attitude control with the velocity DOB). helix_af() is the
+// section 8.1 experiment: the chapter 6 stack (EKF + KF cascade, SLSQP reference
+// angles, nested angle/rate/acceleration loops, classical acceleration DOB) on the
+// helix under gusts, noise, biases and mass error, without the periodic terms. Every number the thesis does not give is chosen in
 // scenario.cpp, once, and is the same for every DOB variant (README "Scenario
 // presets" lists them).
 
@@ -12,11 +16,14 @@
 #include <cstdint>
 #include <string>
 
+#include "quadrobust/control/attitude_allocator.hpp"
+#include "quadrobust/control/nested_attitude_controller.hpp"
 #include "quadrobust/control/position_controller.hpp"
 #include "quadrobust/control/reference_angle_filter.hpp"
 #include "quadrobust/control/sliding_mode_attitude.hpp"
 #include "quadrobust/environment/periodic_disturbance.hpp"
 #include "quadrobust/environment/wind_field.hpp"
+#include "quadrobust/estimation/cascade_estimator.hpp"
 #include "quadrobust/estimation/pass_through_estimator.hpp"
 #include "quadrobust/filters/q_filter.hpp"
 #include "quadrobust/model/quadrotor_params.hpp"
@@ -33,6 +40,23 @@ enum class DobMode {
   oracle,    ///< the exact lumped disturbance from the true state (the best any observer could do)
 };
 
+/// Which estimator the controllers fly on.
+enum class EstimatorKind {
+  pass_through,  ///< attitude = truth + noise + bias, rates = gyro (PassThroughEstimator; chapter 7 runs)
+  cascade,       ///< EKF (attitude, gyro bias) + rate/acceleration KF of section 6.2.1 (CascadeEstimator)
+};
+
+/// Which attitude controller turns the reference angles into torques.
+enum class AttitudeControllerKind {
+  sliding_mode,  ///< eq 7.23-7.26 with the velocity DOB (chapter 7)
+  nested,        ///< angle PID / rate PI / acceleration PI loops, eq 6.26-6.31 (chapter 6)
+};
+
+/// Allocation settings of a scenario with the analytical method (eq 6.12-6.14 inside
+/// PositionController, psi fixed at position_control.yaw_reference): what the chapter 7
+/// presets and a default-constructed Scenario use.
+AttitudeAllocatorParams analytical_allocation();
+
 struct DobSettings {
   DobMode mode = DobMode::observer;
   QFilterParams q{};
@@ -45,10 +69,18 @@ struct Scenario {
   PeriodicDisturbance periodic{};        ///< D(t) added at the RK4 stage times
   ImuParams imu{};
   PositionSensorParams position_sensor{};
-  PassThroughEstimatorParams estimator{};
+  EstimatorKind estimator_kind = EstimatorKind::pass_through;
+  PassThroughEstimatorParams estimator{};  ///< used when estimator_kind is pass_through
+  CascadeEstimatorParams cascade{};        ///< used when estimator_kind is cascade
   PositionControllerParams position_control{};
   ReferenceAngleFilterParams reference_filter{};
-  SlidingModeParams attitude_control{};
+  /// How (phi_r, theta_r, psi_r, U1) follow from the position loop's mu: 'analytical'
+  /// takes PositionController's closed form (its tilt/thrust limits apply); 'slsqp' and
+  /// 'fast' solve the chapter 5 problem with these bounds and rate limits.
+  AttitudeAllocatorParams allocation = analytical_allocation();
+  AttitudeControllerKind attitude_controller = AttitudeControllerKind::sliding_mode;
+  SlidingModeParams attitude_control{};    ///< used when attitude_controller is sliding_mode
+  NestedAttitudeParams nested_attitude{};  ///< used when attitude_controller is nested
   DobSettings position_dob{};            ///< acceleration-based DOB (eq 7.9-7.11)
   DobSettings attitude_dob{};            ///< velocity-based DOB (eq 7.24-7.26)
   ReferenceParams reference{};
@@ -70,6 +102,9 @@ struct Scenario {
   static Scenario hover();
   /// Thesis section 8.2.2: circular helix under the same disturbances.
   static Scenario helix();
+  /// Thesis section 8.1 (Tables 8.2-8.3): the helix flown by the chapter 6 stack under
+  /// gusts, noise, biases and 15 % mass error (no periodic disturbance).
+  static Scenario helix_af();
 };
 
 /// Position-loop PID gains from a bandwidth w [rad/s]: a triple closed-loop pole at -w

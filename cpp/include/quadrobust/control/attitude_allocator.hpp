@@ -1,0 +1,256 @@
+#pragma once
+// Desired attitude and thrust from the position loop's virtual control by
+// constrained optimisation: thesis chapter 5 (eq 5.1-5.7), "attitude allocation".
+//
+// Decision z = [phi, theta, psi, U1] (eq 5.5) [rad, rad, rad, N]. The position loop
+// gives a virtual control mu (world frame, Z up, m/s^2, gravity NOT included), and
+// the nominal translational model (eq 3.27) realises
+//
+//   B(z) = R(phi, theta, psi) e_z U1 / m_n - g e_z                              (5.4)
+//        = [ (c_psi s_theta c_phi + s_psi s_phi) U1 / m_n,
+//            (s_psi s_theta c_phi - c_psi s_phi) U1 / m_n,
+//            c_theta c_phi U1 / m_n - g ].
+// Eq 5.4 as printed agrees with the third column of the corrected rotation of
+// model/rotations.hpp (EulerTrig::body_z(); eq 3.6's misprints are in the other
+// columns), so B uses body_z() unchanged.
+//
+// Cost (eq 5.1-5.2 plus a yaw term, see below):
+//   J(z) = 1/2 ||mu - B(z)||^2 + w (psi - psi_ref)^2.
+// Constraints: z_min <= z <= z_max (5.6) and |z - z_prev| <= C (5.7), C = rate_limit dt.
+// Both are boxes, so the feasible set of one call is the single box
+//   [lo, hi] = [max(z_min, z_prev - C), min(z_max, z_prev + C)],
+// never empty because z_prev itself lies in [z_min, z_max] (reset() checks it and
+// every solution stays in the box). Both optimisers use only this box.
+//
+// Deviation: the yaw term. The thesis's cost has no yaw term. Without one the
+// minimiser is not unique: B depends on psi only through the thrust direction, and
+// for any psi the closed form of eq 6.12-6.14 finds phi, theta that give the same
+// ||mu - B|| (zero when mu is reachable). Along a command sequence the optimiser then
+// moves psi by whatever its steps happen to produce (the minimum-norm correction of
+// each call turns yaw with a rotating command), and when the tilt box is active it can
+// turn yaw on purpose, because a box on phi and theta allows more total tilt along its
+// diagonal: yaw drifts. Measured (test AttitudeAllocator.YawDriftsWithoutTheYawTerm):
+// a 3 m/s^2 horizontal command rotating at 0.5 rad/s, followed to 1e-9 m/s^2 either
+// way, drags yaw to the +-pi bound within 20 s with w = 0; with w = 50, |psi| < 1.2 mrad. We add w (psi - psi_ref)^2, w >= 0
+// [m^2/(s^4 rad^2): J is in (m/s^2)^2]. Default w = 50: a 0.1 rad (5.7 deg) yaw
+// error costs as much as a 1 m/s^2 acceleration error (1/2 * 1^2 = 50 * 0.1^2), so
+// yaw gives way only when a bound makes a substantial acceleration error otherwise.
+// psi_ref is first wrapped to the representative nearest z_prev's yaw
+// (psi_prev + wrap(psi_ref - psi_prev)), so a reference crossing +-pi never asks for
+// a turn the long way round; the yaw box then limits what is reachable.
+//
+// Three methods:
+//  - analytical: psi = psi_ref clipped into the box; U1, phi, theta from the closed
+//    form eq 6.12-6.14 with the vertical floor of control/position_controller.hpp
+//    (mu_Z + g floored at min_vertical_acceleration, asin arguments clamped), then
+//    phi, theta clipped into the box; if that clip acted, U1 = m_n c / (c_theta c_phi)
+//    (vertical priority, as in the position controller); finally U1 is clipped. This
+//    is "the bounded analytical solution"; it is also every method's fallback. (The
+//    formulas are PositionController::allocate's; that function is not called because
+//    its limits are one symmetric max_tilt and a fixed yaw, not this per-call box.)
+//  - slsqp: NLopt's LD_SLSQP with the analytic gradient, warm started at z_prev, the
+//    bounds set per call to the box. One nlopt::opt is created in the constructor
+//    and reused (NLopt mallocs its own work arrays inside each optimize()). SLSQP runs
+//    on centred, diagonally scaled variables y = S (z - z_prev) and its result must pass
+//    a first-order check, with up to two re-centred restarts (details and measurements
+//    in attitude_allocator_slsqp.cpp; NLopt reports XTOL_REACHED also when it stalls).
+//    Every failure (NLopt exceptions incl. roundoff_limited and forced_stop, any
+//    std::exception, a non-finite result) gives the bounded analytical solution,
+//    sets fell_back and counts it; solver_code says what happened. Seen in tests: NLopt
+//    fails (code -1) on absurd commands (|mu| ~ 1e6 m/s^2), never on realistic ones.
+//  - fast: our projected Newton method for this 4-variable box-constrained problem
+//    (Bertsekas 1982): exact Hessian of J (closed form, AllocationCost::evaluate),
+//    epsilon-active set on the box, the Newton system on the free variables solved by
+//    a written-out 4x4 L D L^T factorisation, Gauss-Newton with a Levenberg-Marquardt
+//    shift when the Hessian is not positive definite (large residuals), Armijo search
+//    along the projection arc (details in attitude_allocator_fast.cpp). Warm started at
+//    z_prev. Allocates nothing.
+// Both optimisers stop when a full step changes no component of z by more than
+// `tolerance` (rad, N); Newton converges quadratically near the solution, so the
+// error then is far below tolerance. max_iterations limits Newton iterations (fast)
+// or objective evaluations (slsqp); reaching it keeps the (feasible) iterate with
+// converged = false.
+//
+// Measured (tests/cpp/allocation): over 20000 random calls with 10 ms boxes (89 % with
+// an active bound) the two optimisers agree to 1e-7 (interior optima 2.5e-11) wherever
+// both converge; SLSQP misses its first-order check in 0.6 % of calls, the fast solver
+// in none. J is not convex: for commands far out of reach two faces of the box can
+// both hold a local minimum (0.13 % of those calls; the two solvers then may pick
+// different ones). Warm-started 1 ms sequences along the helix agree at every step.
+// Cost per call: see cpp/bench/bench_allocation.cpp.
+//
+// Non-finite input (a NaN or infinite mu or yaw_reference). Decision: never throw
+// from the control step and never emit a non-finite command. Every method returns
+// the bounded analytical solution, made NaN-safe: a component the closed form cannot
+// compute holds its z_prev value (a NaN mu holds phi, theta and U1 at the previous
+// command, which is feasible; psi still follows a finite yaw reference at its rate
+// limit; a NaN yaw reference holds psi); fell_back = true, converged = false,
+// cost = NaN (the flag to look at), and the fallback is counted. The SLSQP path reaches this through
+// NLopt itself: the objective throws nlopt::forced_stop on a non-finite value, which
+// is exactly the "NLopt failed" path (solver_code -5). The closed-loop simulator's
+// divergence check still sees the NaN estimates that caused such a mu.
+//
+// Degenerate case: at U1 = 0 (z_min's thrust; reached when mu_Z + g < 0 and the loop
+// asks to fall faster than gravity) B does not depend on phi, theta, so the optimum
+// angles are not unique; the optimisers leave them where their iterations took them
+// (on the way down the cost pushed them towards the tilt bounds). The analytical
+// method instead floors mu_Z + g and keeps a finite upward thrust.
+//
+// Default bounds and rate limits (our choice; the thesis gives no numbers):
+//  - |phi|, |theta| <= 30 deg (the position controller's max_tilt), psi in [-pi, pi],
+//    U1 in [0, 36] N (36 N = 80 % of the 45 N of the default rotors, = the position
+//    controller's max_thrust).
+//  - tilt rate 3 rad/s: around hover (about 300 rad/s per rotor) the largest roll
+//    torque that keeps U1 is l b (2 * 300^2) = 1.4 N m, 12.8 rad/s^2 with Ixx = 0.11;
+//    a bang-bang 30 deg tilt then peaks at 2.6 rad/s: faster references cannot be
+//    followed by the attitude loop.
+//  - yaw rate 1 rad/s: the same argument with the drag torque d (2 * 2 * 300^2) =
+//    0.27 N m, Izz = 0.15, gives 1.8 rad/s^2 and a 1.3 rad/s peak over a 1 rad turn.
+//  - thrust rate 200 N/s: hover (11.3 N) to max (36 N) in 0.12 s, a few motor time
+//    constants of a small quadrotor (about 0.03-0.05 s).
+//  - tolerance 1e-10 (rad, N), max_iterations 100.
+
+#include <Eigen/Core>
+#include <memory>
+
+namespace quadrobust {
+
+enum class AllocationMethod { analytical, slsqp, fast };
+
+struct AttitudeAllocatorParams {
+  AllocationMethod method = AllocationMethod::slsqp;
+  /// z_min = [phi, theta, psi, U1] [rad, rad, rad, N]: finite; |phi|, |theta| <= pi/2, U1 >= 0.
+  Eigen::Vector4d lower{-0.5235987755982988, -0.5235987755982988, -3.141592653589793, 0.0};
+  /// z_max [rad, rad, rad, N]: finite, >= lower; |phi|, |theta| <= pi/2.
+  Eigen::Vector4d upper{0.5235987755982988, 0.5235987755982988, 3.141592653589793, 36.0};
+  /// max |dz/dt| [rad/s, rad/s, rad/s, N/s], finite, >= 0; per call rate_limit * dt (eq 5.7).
+  Eigen::Vector4d rate_limit{3.0, 3.0, 1.0, 200.0};
+  /// w [m^2/(s^4 rad^2)], finite, >= 0: weight of (psi - psi_ref)^2 (0 = thesis, yaw free).
+  double yaw_weight = 50.0;
+  /// Floor of mu_Z + g in the analytical solution [m/s^2] (0.3 g), in (0, gravity).
+  double min_vertical_acceleration = 2.94;
+  double nominal_mass = 1.15;  ///< m_n [kg] (Table 8.1), > 0
+  double gravity = 9.8;        ///< g [m/s^2] (Table 8.1), > 0
+  int max_iterations = 100;    ///< Newton iterations (fast) / objective evaluations (slsqp), >= 1
+  double tolerance = 1e-10;    ///< stop when a full step is below this in every component [rad, N], > 0
+
+  /// Throws std::invalid_argument naming the first bad field.
+  void validate() const;
+};
+
+/// Outcome of one allocation.
+struct AllocationResult {
+  Eigen::Vector4d z = Eigen::Vector4d::Zero();           ///< [phi_r, theta_r, psi_r, U1] [rad, N]
+  Eigen::Vector3d mu_applied = Eigen::Vector3d::Zero();  ///< B(z) [m/s^2]: feed this to the AbDOB
+  double cost = 0.0;        ///< J(z) [m^2/s^4] (NaN for non-finite input)
+  int iterations = 0;       ///< Newton iterations (fast), objective evaluations (slsqp), 0 (analytical)
+  bool converged = false;   ///< the stop test was met (analytical: true unless it fell back)
+  bool fell_back = false;   ///< the bounded analytical solution replaced the method's own
+  /// analytical: 0. slsqp: the nlopt::result (1..6) or, when NLopt threw, its negative
+  /// code (-1 failure, -2 invalid args, -3 out of memory, -4 roundoff limited, -5 forced
+  /// stop); kNonFiniteResult when NLopt returned a non-finite point. fast: 4 (step below
+  /// tolerance, as NLOPT_XTOL_REACHED), 5 (max_iterations, as NLOPT_MAXEVAL_REACHED),
+  /// -4 (no decrease above the rounding of J: iterate kept, not converged).
+  /// kNonFiniteInput for a non-finite mu / yaw_reference (all methods but slsqp, which
+  /// reports NLopt's -5).
+  int solver_code = 0;
+  /// Some component of z lies on a face of the call's box (magnitude or rate bound).
+  bool bound_active = false;
+
+  static constexpr int kNonFiniteResult = -10;
+  static constexpr int kNonFiniteInput = -11;
+};
+
+/// B(z) of eq 5.4 [m/s^2].
+Eigen::Vector3d allocation_output(const Eigen::Vector4d& z, double nominal_mass, double gravity);
+
+/// dB/dz, 3x4.
+Eigen::Matrix<double, 3, 4> allocation_jacobian(const Eigen::Vector4d& z, double nominal_mass);
+
+/// J(z) = 1/2 ||mu - B(z)||^2 + w (psi - psi_ref)^2 with its exact gradient and
+/// Hessian (second derivatives of B written out; shared by both optimisers).
+struct AllocationCost {
+  Eigen::Vector3d mu = Eigen::Vector3d::Zero();  ///< [m/s^2]
+  double yaw_reference = 0.0;                    ///< psi_ref [rad] (already wrapped)
+  double yaw_weight = 0.0;                       ///< w [m^2/(s^4 rad^2)]
+  double nominal_mass = 1.15;                    ///< [kg]
+  double gravity = 9.8;                          ///< [m/s^2]
+
+  /// J(z); fills the gradient, the exact Hessian, the Gauss-Newton Hessian
+  /// (dB^T dB + 2 w e_psi e_psi^T, positive semi-definite) and/or B(z) when the pointers
+  /// are non-null (one set of sines and cosines for all of them).
+  double evaluate(const Eigen::Vector4d& z, Eigen::Vector4d* gradient = nullptr,
+                  Eigen::Matrix4d* hessian = nullptr, Eigen::Matrix4d* gauss_newton = nullptr,
+                  Eigen::Vector3d* output = nullptr) const;
+};
+
+struct SlsqpWorkspace;  // the nlopt::opt and its buffers (attitude_allocator_slsqp.cpp)
+namespace detail {
+/// Deleter defined where SlsqpWorkspace is complete, so this header needs no nlopt.hpp.
+struct SlsqpWorkspaceDeleter {
+  void operator()(SlsqpWorkspace* workspace) const;
+};
+using SlsqpWorkspacePtr = std::unique_ptr<SlsqpWorkspace, SlsqpWorkspaceDeleter>;
+/// A fresh nlopt::opt (LD_SLSQP, 4 variables) with the objective, tolerances and limits set.
+SlsqpWorkspacePtr make_slsqp_workspace(const AttitudeAllocatorParams& params);
+}  // namespace detail
+
+class AttitudeAllocator {
+ public:
+  /// dt [s] > 0: the period between calls (the rate bound per call is rate_limit dt).
+  /// Starts at hover_solution().
+  AttitudeAllocator(const AttitudeAllocatorParams& params, double dt);
+  ~AttitudeAllocator();
+  /// Copies build their own nlopt::opt (one must never be shared or copied after its
+  /// objective is set); moves keep it.
+  AttitudeAllocator(const AttitudeAllocator& other);
+  AttitudeAllocator& operator=(const AttitudeAllocator& other);
+  AttitudeAllocator(AttitudeAllocator&&) noexcept;
+  AttitudeAllocator& operator=(AttitudeAllocator&&) noexcept;
+
+  /// Sets the previous solution / warm start z_prev; counters are kept. Throws
+  /// std::invalid_argument if z0 is non-finite or outside [lower, upper].
+  void reset(const Eigen::Vector4d& z0);
+
+  /// One allocation for the virtual control mu [m/s^2] and yaw reference [rad]; the
+  /// result becomes z_prev. The analytical and fast paths allocate nothing.
+  AllocationResult allocate(const Eigen::Vector3d& mu, double yaw_reference);
+
+  /// The bounded analytical solution within the current box (the fallback), without
+  /// changing any state or counter.
+  AllocationResult analytical(const Eigen::Vector3d& mu, double yaw_reference) const;
+
+  /// [0, 0, 0, m_n g], each clipped into [lower, upper]: the initial z_prev.
+  Eigen::Vector4d hover_solution() const;
+  /// The box of the next call: [max(lower, z_prev - C), min(upper, z_prev + C)].
+  Eigen::Vector4d box_lower() const;
+  Eigen::Vector4d box_upper() const;
+
+  const Eigen::Vector4d& previous() const { return z_prev_; }
+  long fallback_count() const { return fallback_count_; }
+  long solve_count() const { return solve_count_; }
+  const AttitudeAllocatorParams& params() const { return params_; }
+  double dt() const { return dt_; }
+
+ private:
+  AllocationCost make_cost(const Eigen::Vector3d& mu, double yaw_reference) const;
+  AllocationResult bounded_analytical(const AllocationCost& cost, const Eigen::Vector4d& lo,
+                                      const Eigen::Vector4d& hi) const;
+  AllocationResult solve_slsqp(const AllocationCost& cost, const Eigen::Vector4d& lo,
+                               const Eigen::Vector4d& hi);
+  AllocationResult solve_fast(const AllocationCost& cost, const Eigen::Vector4d& lo,
+                              const Eigen::Vector4d& hi) const;
+  /// Fills cost and mu_applied from z (unless cost is null: already set) and bound_active.
+  void finish(AllocationResult& r, const AllocationCost* cost, const Eigen::Vector4d& lo,
+              const Eigen::Vector4d& hi) const;
+
+  AttitudeAllocatorParams params_;
+  double dt_;
+  Eigen::Vector4d step_limit_;  // rate_limit * dt
+  Eigen::Vector4d z_prev_;
+  long fallback_count_ = 0;
+  long solve_count_ = 0;
+  detail::SlsqpWorkspacePtr slsqp_;  // only for AllocationMethod::slsqp
+};
+
+}  // namespace quadrobust

@@ -1,0 +1,290 @@
+#include "quadrobust/estimation/attitude_ekf.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+#include "quadrobust/common/validation.hpp"
+#include "quadrobust/model/rotations.hpp"
+
+namespace quadrobust {
+
+namespace {
+
+constexpr double kPi = 3.141592653589793238462643383;
+constexpr double kTwoPi = 6.283185307179586476925286767;
+
+/// Wraps to (-pi, pi].
+double wrap_angle(double angle) {
+  double wrapped = std::remainder(angle, kTwoPi);
+  if (wrapped <= -kPi) wrapped += kTwoPi;
+  return wrapped;
+}
+
+/// J(Theta) = d (T(Theta) u) / d Theta.
+Eigen::Matrix3d kinematics_jacobian(const Eigen::Vector3d& euler, const Eigen::Vector3d& u) {
+  const double cf = std::cos(euler.x()), sf = std::sin(euler.x());
+  const double ct = std::cos(euler.y()), st = std::sin(euler.y());
+  const double a = sf * u.y() + cf * u.z();
+  const double c = cf * u.y() - sf * u.z();
+  Eigen::Matrix3d j = Eigen::Matrix3d::Zero();
+  j(0, 0) = st / ct * c;
+  j(1, 0) = -a;
+  j(2, 0) = c / ct;
+  j(0, 1) = a / (ct * ct);
+  j(2, 1) = a * st / (ct * ct);
+  return j;
+}
+
+/// m_h = Ry(theta) Rx(phi) m_body: the field with roll and pitch removed.
+Eigen::Vector3d level_field(const Eigen::Vector3d& m, double roll, double pitch) {
+  const double cf = std::cos(roll), sf = std::sin(roll);
+  const double ct = std::cos(pitch), st = std::sin(pitch);
+  const double wz = sf * m.y() + cf * m.z();
+  return {ct * m.x() + st * wz, cf * m.y() - sf * m.z(), -st * m.x() + ct * wz};
+}
+
+}  // namespace
+
+void AttitudeEkfParams::validate() const {
+  constexpr const char* kOwner = "AttitudeEkfParams";
+  require_positive(kOwner, "gyro_noise_density", gyro_noise_density);
+  require_positive(kOwner, "gyro_bias_random_walk", gyro_bias_random_walk);
+  require_positive(kOwner, "accel_noise_std", accel_noise_std);
+  require_positive(kOwner, "yaw_noise_std", yaw_noise_std);
+  require_positive(kOwner, "initial_angle_std", initial_angle_std);
+  require_positive(kOwner, "initial_bias_std", initial_bias_std);
+  require_positive(kOwner, "gravity", gravity);
+  require_nonnegative(kOwner, "accel_gate", accel_gate);
+  if (accel_gate_mode != AccelGateMode::skip && accel_gate_mode != AccelGateMode::inflate) {
+    throw_invalid_field(kOwner, "accel_gate_mode", static_cast<double>(accel_gate_mode),
+                        "be skip or inflate");
+  }
+  require_nonnegative(kOwner, "accel_lowpass_cutoff", accel_lowpass_cutoff);
+  require_nonnegative(kOwner, "mag_norm_gate", mag_norm_gate);
+  require_in_range(kOwner, "mag_dip_gate", mag_dip_gate, 0.0, kPi);
+  require_nonnegative(kOwner, "mag_norm_reference", mag_norm_reference);
+  require_in_range(kOwner, "mag_dip_reference", mag_dip_reference, -0.5 * kPi, 0.5 * kPi);
+  if (mag_reference_samples < 1) {
+    throw_invalid_field(kOwner, "mag_reference_samples", mag_reference_samples, "be >= 1");
+  }
+  require_finite(kOwner, "mag_declination", mag_declination);
+}
+
+Eigen::Vector3d euler_from_gravity(const Eigen::Vector3d& f) {
+  return {std::atan2(f.y(), f.z()), std::atan2(-f.x(), std::hypot(f.y(), f.z())), 0.0};
+}
+
+double heading_from_magnetometer(const Eigen::Vector3d& mag_body, double roll, double pitch,
+                                 double declination) {
+  const Eigen::Vector3d h = level_field(mag_body, roll, pitch);
+  return wrap_angle(std::atan2(-h.y(), h.x()) + declination);
+}
+
+double magnetic_dip(const Eigen::Vector3d& mag_body, double roll, double pitch) {
+  const Eigen::Vector3d h = level_field(mag_body, roll, pitch);
+  return std::atan2(-h.z(), std::hypot(h.x(), h.y()));
+}
+
+AttitudeEkf::AttitudeEkf(const AttitudeEkfParams& params) : params_(params) {
+  params_.validate();
+  accel_var_ = params_.accel_noise_std * params_.accel_noise_std;
+  yaw_var_ = params_.yaw_noise_std * params_.yaw_noise_std;
+  gyro_var_density_ = params_.gyro_noise_density * params_.gyro_noise_density;
+  bias_var_density_ = params_.gyro_bias_random_walk * params_.gyro_bias_random_walk;
+  reset(Eigen::Vector3d::Zero());
+}
+
+void AttitudeEkf::reset(const Eigen::Vector3d& euler, const Eigen::Vector3d& gyro_bias) {
+  // Checked element-wise (with its message) only when something is wrong: the
+  // message strings would allocate.
+  if (!euler.allFinite()) require_finite("AttitudeEkf.reset", "euler", euler);
+  if (!gyro_bias.allFinite()) require_finite("AttitudeEkf.reset", "gyro_bias", gyro_bias);
+  x_.head<3>() = euler;
+  x_.tail<3>() = gyro_bias;
+  wrap_yaw_state();
+  p_.setZero();
+  const double a2 = params_.initial_angle_std * params_.initial_angle_std;
+  const double b2 = params_.initial_bias_std * params_.initial_bias_std;
+  p_.diagonal() << a2, a2, a2, b2, b2, b2;
+  last_gyro_.setZero();
+  last_dt_ = 0.0;
+  accel_filtered_.setZero();
+  accel_filter_started_ = false;
+  accel_used_ = accel_skipped_ = accel_downweighted_ = 0;
+  mag_used_ = mag_rejected_ = 0;
+  mag_learnt_ = 0;
+  mag_norm_sum_ = mag_dip_sum_ = 0.0;
+  if (params_.mag_norm_reference > 0.0) {
+    mag_norm_ref_ = params_.mag_norm_reference;
+    mag_dip_ref_ = params_.mag_dip_reference;
+  } else {
+    mag_norm_ref_ = mag_dip_ref_ = 0.0;
+  }
+}
+
+void AttitudeEkf::wrap_yaw_state() { x_(2) = wrap_angle(x_(2)); }
+
+AttitudeEkf::Vector6 AttitudeEkf::propagate(const Vector6& x, const Eigen::Vector3d& gyro, double dt) {
+  const Eigen::Vector3d u = gyro - x.tail<3>();
+  const Eigen::Vector3d euler = x.head<3>();
+  const Eigen::Vector3d mid = euler + 0.5 * dt * EulerTrig(euler).euler_rates(u);
+  Vector6 out = x;
+  out.head<3>() = euler + dt * EulerTrig(mid).euler_rates(u);
+  out(2) = wrap_angle(out(2));
+  return out;
+}
+
+AttitudeEkf::Matrix6 AttitudeEkf::propagation_jacobian(const Vector6& x, const Eigen::Vector3d& gyro,
+                                                       double dt) {
+  const Eigen::Vector3d u = gyro - x.tail<3>();
+  const Eigen::Vector3d euler = x.head<3>();
+  const Eigen::Vector3d mid = euler + 0.5 * dt * EulerTrig(euler).euler_rates(u);
+  const Eigen::Matrix3d j0 = kinematics_jacobian(euler, u);
+  const Eigen::Matrix3d jm = kinematics_jacobian(mid, u);
+  const Eigen::Matrix3d t0 = euler_rate_matrix(euler);
+  const Eigen::Matrix3d tm = euler_rate_matrix(mid);
+  Matrix6 f = Matrix6::Identity();
+  f.topLeftCorner<3, 3>() += dt * jm * (Eigen::Matrix3d::Identity() + 0.5 * dt * j0);
+  f.topRightCorner<3, 3>() = -dt * (tm + 0.5 * dt * jm * t0);
+  return f;
+}
+
+Eigen::Vector3d AttitudeEkf::accelerometer_model(const Vector6& x, double gravity,
+                                                 const Eigen::Vector3d& gyro,
+                                                 const Eigen::Vector3d& body_velocity) {
+  const double cf = std::cos(x(0)), sf = std::sin(x(0));
+  const double ct = std::cos(x(1)), st = std::sin(x(1));
+  const Eigen::Vector3d u = gyro - x.tail<3>();
+  return gravity * Eigen::Vector3d(-st, sf * ct, cf * ct) + u.cross(body_velocity);
+}
+
+Eigen::Matrix<double, 3, 6> AttitudeEkf::accelerometer_jacobian(const Vector6& x, double gravity,
+                                                                const Eigen::Vector3d& body_velocity) {
+  const double cf = std::cos(x(0)), sf = std::sin(x(0));
+  const double ct = std::cos(x(1)), st = std::sin(x(1));
+  Eigen::Matrix<double, 3, 6> h = Eigen::Matrix<double, 3, 6>::Zero();
+  h.col(0) << 0.0, gravity * cf * ct, -gravity * sf * ct;
+  h.col(1) << -gravity * ct, -gravity * sf * st, -gravity * cf * st;
+  h.rightCols<3>() = skew(body_velocity);
+  return h;
+}
+
+void AttitudeEkf::predict(const Eigen::Vector3d& gyro, double dt) {
+  if (!(dt > 0.0) || !std::isfinite(dt)) throw_invalid_field("AttitudeEkf.predict", "dt", dt, "be finite and > 0");
+  const Matrix6 f = propagation_jacobian(x_, gyro, dt);
+  const Eigen::Matrix3d t = euler_rate_matrix(x_.head<3>());
+  x_ = propagate(x_, gyro, dt);
+  Matrix6 p = f * p_ * f.transpose();
+  p.topLeftCorner<3, 3>() += (gyro_var_density_ * dt) * (t * t.transpose());
+  p.diagonal().tail<3>().array() += bias_var_density_ * dt;
+  p_ = 0.5 * (p + p.transpose());
+  last_gyro_ = gyro;
+  last_dt_ = dt;
+}
+
+bool AttitudeEkf::update_accelerometer(const Eigen::Vector3d& specific_force) {
+  return accelerometer_update(specific_force, Eigen::Vector3d::Zero());
+}
+
+bool AttitudeEkf::update_accelerometer(const Eigen::Vector3d& specific_force,
+                                       const Eigen::Vector3d& body_velocity) {
+  return accelerometer_update(specific_force, body_velocity);
+}
+
+bool AttitudeEkf::accelerometer_update(const Eigen::Vector3d& specific_force,
+                                       const Eigen::Vector3d& body_velocity) {
+  // Low-pass (first sample, or no predict yet: start the filter at the sample).
+  if (params_.accel_lowpass_cutoff > 0.0 && accel_filter_started_ && last_dt_ > 0.0) {
+    const double alpha = 1.0 - std::exp(-2.0 * kPi * params_.accel_lowpass_cutoff * last_dt_);
+    accel_filtered_ += alpha * (specific_force - accel_filtered_);
+  } else {
+    accel_filtered_ = specific_force;
+    accel_filter_started_ = true;
+  }
+  const Eigen::Vector3d& f = accel_filtered_;
+
+  double variance = accel_var_;
+  if (params_.accel_gate > 0.0) {
+    const double deviation = std::abs(f.norm() - params_.gravity);
+    const double limit = params_.accel_gate * params_.gravity;
+    if (deviation > limit) {
+      if (params_.accel_gate_mode == AccelGateMode::skip) {
+        ++accel_skipped_;
+        return false;
+      }
+      const double ratio = deviation / limit;
+      variance *= ratio * ratio;
+      ++accel_downweighted_;
+    }
+  }
+
+  const Eigen::Matrix<double, 3, 6> h = accelerometer_jacobian(x_, params_.gravity, body_velocity);
+  const Eigen::Vector3d y = f - accelerometer_model(x_, params_.gravity, last_gyro_, body_velocity);
+  const Eigen::Matrix<double, 6, 3> pht = p_ * h.transpose();
+  Eigen::Matrix3d s = h * pht;
+  s.diagonal().array() += variance;
+  const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
+  x_ += k * y;
+  wrap_yaw_state();
+  const Matrix6 a = Matrix6::Identity() - k * h;
+  Matrix6 p = a * p_ * a.transpose() + variance * (k * k.transpose());
+  p_ = 0.5 * (p + p.transpose());
+  ++accel_used_;
+  return true;
+}
+
+void AttitudeEkf::update_yaw(double yaw_measured) {
+  // H = e_3: S = P33 + R, K = P(:, 2) / S.
+  const double y = wrap_angle(yaw_measured - x_(2));
+  const double s = p_(2, 2) + yaw_var_;
+  const Vector6 k = p_.col(2) / s;
+  x_ += k * y;
+  wrap_yaw_state();
+  Matrix6 a = Matrix6::Identity();
+  a.col(2) -= k;
+  Matrix6 p = a * p_ * a.transpose() + yaw_var_ * (k * k.transpose());
+  p_ = 0.5 * (p + p.transpose());
+}
+
+bool AttitudeEkf::magnetometer_accepted(const Eigen::Vector3d& mag_body) {
+  const double norm = mag_body.norm();
+  if (!std::isfinite(norm) || !(norm > 0.0)) return false;
+  const double dip = magnetic_dip(mag_body, x_(0), x_(1));
+  if (params_.mag_norm_reference <= 0.0 && mag_learnt_ < params_.mag_reference_samples) {
+    mag_norm_sum_ += norm;
+    mag_dip_sum_ += dip;
+    ++mag_learnt_;
+    mag_norm_ref_ = mag_norm_sum_ / mag_learnt_;
+    mag_dip_ref_ = mag_dip_sum_ / mag_learnt_;
+    return true;
+  }
+  if (params_.mag_norm_gate > 0.0 && std::abs(norm - mag_norm_ref_) > params_.mag_norm_gate * mag_norm_ref_) {
+    return false;
+  }
+  if (params_.mag_dip_gate > 0.0 && std::abs(dip - mag_dip_ref_) > params_.mag_dip_gate) return false;
+  return true;
+}
+
+bool AttitudeEkf::update_compass(double yaw_measured, const Eigen::Vector3d& mag_body) {
+  if (!params_.use_magnetometer) return false;
+  if (!magnetometer_accepted(mag_body)) {
+    ++mag_rejected_;
+    return false;
+  }
+  update_yaw(yaw_measured);
+  ++mag_used_;
+  return true;
+}
+
+bool AttitudeEkf::update_magnetometer(const Eigen::Vector3d& mag_body) {
+  if (!params_.use_magnetometer) return false;
+  if (!magnetometer_accepted(mag_body)) {
+    ++mag_rejected_;
+    return false;
+  }
+  update_yaw(heading_from_magnetometer(mag_body, x_(0), x_(1), params_.mag_declination));
+  ++mag_used_;
+  return true;
+}
+
+}  // namespace quadrobust

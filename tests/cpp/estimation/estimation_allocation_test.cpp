@@ -1,0 +1,65 @@
+// CascadeEstimator::update / update_attitude / update_magnetometer (and so the EKF and
+// the rate KF steps) allocate nothing. This file replaces the global operator new/delete
+// of the estimation test executable with counting versions (one executable per area, so
+// no other area is affected; the other estimation tests only see a counter).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+#include "quadrobust/estimation/cascade_estimator.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+
+void* counted_alloc(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+}  // namespace
+
+void* operator new(std::size_t n) { return counted_alloc(n); }
+void* operator new[](std::size_t n) { return counted_alloc(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace quadrobust {
+namespace {
+
+TEST(EstimationAllocation, CounterSeesAllocations) {
+  const long before = g_allocations.load();
+  auto* v = new double[3];
+  delete[] v;
+  EXPECT_GT(g_allocations.load(), before);  // the hook works
+}
+
+TEST(EstimationAllocation, CascadeUpdatesAllocateNothing) {
+  CascadeEstimatorParams params;
+  params.ekf.accel_lowpass_cutoff = 5.0;
+  params.ekf.accel_gate_mode = AccelGateMode::inflate;
+  CascadeEstimator est(params, 1e-3);  // construction may allocate
+  double sink = 0.0;
+  const long before = g_allocations.load();
+  for (int k = 0; k < 5000; ++k) {
+    ImuMeasurement m;
+    m.gyro = Eigen::Vector3d(0.1 * std::sin(0.01 * k), 0.05, -0.02);
+    m.accel = Eigen::Vector3d(0.2, -0.1, 9.8 + std::sin(0.3 * k));
+    m.mag = Eigen::Vector3d(0.25, 0.01, -0.43);
+    m.yaw = 0.01;
+    sink += est.update(m, Eigen::Vector3d(0, 0, 1)).euler_accelerations.sum();
+    sink += est.update_attitude(m.gyro, m.accel, 1.1e-3).euler.sum();
+    sink += est.update_magnetometer(m.mag) ? 1.0 : 0.0;
+    sink += est.ekf_covariance_diagonal().sum() + est.rate_covariance_diagonal().sum();
+  }
+  est.reset(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d(0.1, 0, 0));
+  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_TRUE(std::isfinite(sink));
+}
+
+}  // namespace
+}  // namespace quadrobust

@@ -1,0 +1,238 @@
+"""The chapter 6 estimator from Python: params errors, the binding surface, the frame
+conversion checked on a real PX4 log, and the replay of that log against PX4's EKF2.
+
+The numerics (Jacobians, convergence, covariance health, E_dot) are tested in C++
+(tests/cpp/estimation); here the research workflow and its figures on real data.
+"""
+
+import math
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import quadrobust as qr
+from quadrobust import flight_data as fd
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "battery_brownout_v6c.npz"
+
+
+@pytest.fixture(scope="module")
+def log():
+    return fd.load_px4_log(DATA)
+
+
+@pytest.fixture(scope="module")
+def replayed(log):
+    return fd.replay(log)
+
+
+# ---- params ----
+
+@pytest.mark.parametrize("cls, field, value", [
+    (qr.AttitudeEkfParams, "accel_noise_std", 0.0),
+    (qr.AttitudeEkfParams, "gyro_noise_density", -1e-3),
+    (qr.AttitudeEkfParams, "gyro_bias_random_walk", 0.0),
+    (qr.AttitudeEkfParams, "yaw_noise_std", 0.0),
+    (qr.AttitudeEkfParams, "initial_angle_std", -0.1),
+    (qr.AttitudeEkfParams, "initial_bias_std", 0.0),
+    (qr.AttitudeEkfParams, "accel_lowpass_cutoff", -5.0),
+    (qr.AttitudeEkfParams, "mag_reference_samples", 0),
+    (qr.RateKalmanFilterParams, "jerk_noise_density", 0.0),
+    (qr.RateKalmanFilterParams, "measurement_noise_std", -1.0),
+    (qr.CascadeEstimatorParams, "observer_bandwidth", 0.0),
+])
+def test_bad_params_raise_value_error_naming_the_field(cls, field, value):
+    with pytest.raises(ValueError, match=rf"{cls.__name__}\.{field}"):
+        cls(**{field: value})
+
+
+def test_nested_params_errors_name_the_inner_field():
+    p = qr.CascadeEstimatorParams()
+    p.ekf.accel_noise_std = 0.0
+    with pytest.raises(ValueError, match=r"AttitudeEkfParams\.accel_noise_std \(0\)"):
+        qr.CascadeEstimator(p, 1e-3)
+    with pytest.raises(ValueError, match=r"CascadeEstimatorParams\.gravity \(9\.81\) must equal ekf\.gravity"):
+        qr.CascadeEstimatorParams(gravity=9.81)
+    with pytest.raises(ValueError, match="must be one of 'skip', 'inflate'"):
+        qr.AttitudeEkfParams(accel_gate_mode="sometimes")
+
+
+def test_params_pickle_and_compare():
+    p = fd.px4_replay_params()
+    q = pickle.loads(pickle.dumps(p))
+    assert q == p
+    assert q.ekf.accel_gate_mode == qr.AccelGateMode.skip
+    assert qr.AttitudeEkfParams(accel_gate_mode="inflate").accel_gate_mode == qr.AccelGateMode.inflate
+    assert set(qr.CascadeEstimatorParams.field_names) == {"ekf", "rate", "observer_bandwidth",
+                                                          "acceleration_aiding_bandwidth", "gravity"}
+
+
+# ---- the binding surface ----
+
+def test_cascade_estimator_step_fills_the_estimate():
+    est = qr.CascadeEstimator(qr.CascadeEstimatorParams(), 1e-3)
+    est.reset([0, 0, 1], [0, 0, 0], [0.1, -0.05, 0.3], gyro_bias=[0.01, 0, 0])
+    imu = qr.ImuMeasurement(accel=[0.0, 0.0, 9.8], gyro=[0.01, 0.2, 0.0], mag=[0.25, 0, -0.433], yaw=0.3)
+    e = est.update(imu, [0.0, 0.0, 1.0])
+    assert isinstance(e, qr.StateEstimate)
+    for name in ("position", "velocity", "acceleration", "euler", "euler_rates", "euler_accelerations",
+                 "body_rates", "thrust_axis"):
+        assert getattr(e, name).shape == (3,)
+    # The KF starts at the first compensated reading (the bias moved slightly in the update).
+    assert np.allclose(e.body_rates, [0.0, 0.2, 0.0], atol=1e-5)
+    assert est.update_count == 1
+    assert est.ekf_covariance_diagonal.shape == (6,) and est.rate_covariance_diagonal.shape == (6,)
+    assert np.all(est.ekf_covariance_diagonal > 0)
+    assert est.accel_updates_used == 1 and est.mag_updates_used == 1
+    e2 = est.update_attitude([0.0, 0.0, 0.0], [0.0, 0.0, 9.8], 4.5e-3)
+    assert np.allclose(e2.position, e.position)  # attitude-only step leaves the observer alone
+
+
+def test_ekf_and_rate_filter_bindings():
+    ekf = qr.AttitudeEkf(qr.AttitudeEkfParams())
+    ekf.reset([0.0, 0.0, math.pi - 0.01])
+    ekf.predict([0.0, 0.0, 1.0], 0.02)
+    assert ekf.euler[2] == pytest.approx(-math.pi + 0.01)  # yaw kept in (-pi, pi]
+    assert ekf.update_accelerometer([0.0, 0.0, 9.8])
+    assert ekf.update_accelerometer([0.0, 0.0, 9.8], body_velocity=[1.0, 0.0, 0.0])
+    assert not ekf.update_accelerometer([0.0, 5.0, 20.0])  # outside the 10 % norm gate
+    assert ekf.accel_updates_skipped == 1
+    p = ekf.covariance
+    assert p.shape == (6, 6) and np.allclose(p, p.T)
+    jac = qr.AttitudeEkf.propagation_jacobian(np.r_[0.1, 0.2, 0.3, 0, 0, 0], [0.1, 0.2, 0.3], 0.01)
+    assert jac.shape == (6, 6)
+    kf = qr.RateKalmanFilter(qr.RateKalmanFilterParams(), 1e-3)
+    kf.update([0.1, 0.0, 0.0])
+    kf.update([0.1, 0.0, 0.0], dt=2e-3)
+    assert kf.natural_frequency == pytest.approx(math.sqrt(3.0 / (5.9e-3 * math.sqrt(1e-3))))
+    assert kf.covariance_diagonal.shape == (6,)
+
+
+def test_replay_checks_shapes_and_accepts_any_layout(log):
+    params = fd.px4_replay_params(log)
+    t = np.asarray(log.t_imu[:2000], dtype=float)
+    gyro = fd.frd_to_flu(log.gyro[:2000])
+    accel = fd.frd_to_flu(log.accel[:2000])
+    t_mag, mag = log.t_mag[:5], fd.frd_to_flu(log.mag[:5])
+    ref = qr.replay_flight_log(params, t, gyro, accel, t_mag, mag)
+    # Column vector t, Fortran-ordered and float32 readings: the same numbers.
+    alt = qr.replay_flight_log(params, t.reshape(-1, 1), np.asfortranarray(gyro), accel.astype(np.float32).astype(float),
+                               t_mag.reshape(1, -1), np.asfortranarray(mag))
+    assert np.array_equal(alt["euler"], ref["euler"])
+    assert ref["euler"].shape == (2000, 3) and ref["ekf_covariance_diagonal"].shape == (2000, 6)
+    assert ref["mag_used"].shape == (5,)
+    with pytest.raises(ValueError, match=r"gyro has shape \(2000, 2\)"):
+        qr.replay_flight_log(params, t, gyro[:, :2], accel, t_mag, mag)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        qr.replay_flight_log(params, t[::-1].copy(), gyro, accel, t_mag, mag)
+    with pytest.raises(ValueError, match="accel has 10 rows"):
+        qr.replay_flight_log(params, t, gyro, accel[:10], t_mag, mag)
+    with pytest.raises(ValueError, match="frame"):
+        fd.replay(log, frame="ENU")
+
+
+# ---- the frame conversion, checked on the log ----
+
+def test_frd_ned_to_flu_nwu_conversion_on_the_log(log):
+    """roll -> roll, pitch -> -pitch, yaw -> -yaw, checked three ways on real data."""
+    q = np.asarray(log.q_ref, dtype=float)
+    # 1. euler_ref is the ZYX decomposition of q_ref.
+    assert np.allclose(fd.quaternion_to_euler(q), log.euler_ref, atol=1e-9)
+    # 2. R_ours = D R_px4 D has the Euler angles of the conversion.
+    d = fd.FRD_TO_FLU
+    ours = fd.euler_px4_to_ours(log.euler_ref)
+    for k in range(0, len(q), 97):
+        w, x, y, z = q[k]
+        r_px4 = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                          [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                          [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        r_ours = qr.rotation_matrix(ours[k])
+        assert np.allclose(r_ours, d @ r_px4 @ d, atol=1e-9)
+    # 3. At rest the converted accelerometer reads +g on body z (Z up).
+    rest = log.t_imu < log.takeoff_time - fd.REST_MARGIN
+    f = fd.frd_to_flu(log.accel[rest]).mean(axis=0)
+    assert f[2] == pytest.approx(9.81, abs=0.1)
+    # 4. Integrating the converted gyro with our kinematics over 1 s windows of flight
+    #    reproduces the converted reference's change; the unconverted gyro does not.
+    t_att = np.asarray(log.t_att)
+    gyro_flu = fd.frd_to_flu(log.gyro)
+    errs, errs_wrong = [], []
+    for start in np.arange(10.0, 70.0, 5.0):
+        i0, i1 = np.searchsorted(t_att, [start, start + 1.0])
+        for g, out in ((gyro_flu, errs), (np.asarray(log.gyro), errs_wrong)):
+            x = np.r_[ours[i0], 0.0, 0.0, 0.0]
+            k0, k1 = np.searchsorted(log.t_imu, [t_att[i0], t_att[i1]])
+            for k in range(k0 + 1, k1 + 1):
+                x = qr.AttitudeEkf.propagate(x, g[k], log.t_imu[k] - log.t_imu[k - 1])
+            e = x[:3] - ours[i1]
+            e[2] = (e[2] + math.pi) % (2 * math.pi) - math.pi
+            out.append(np.abs(e).max())
+    print(f"\ngyro integrated over 1 s vs reference change: max {math.degrees(max(errs)):.3f} deg "
+          f"(unconverted gyro: {math.degrees(max(errs_wrong)):.2f} deg)")
+    assert max(errs) < math.radians(0.3)
+    assert max(errs_wrong) > 5 * max(errs)
+
+
+# ---- the replay against PX4's EKF2 ----
+
+def test_replay_of_the_px4_log_matches_ekf2(log, replayed):
+    r, c = replayed, fd.compare_to_reference(replayed, log)
+    base = log.meta["baseline_complementary"]
+    print(f"\nbattery_brownout_v6c, {c['samples']} reference samples in flight, EKF params "
+          f"accel_noise_std {r.params.ekf.accel_noise_std:.2f} m/s^2, low-pass "
+          f"{r.params.ekf.accel_lowpass_cutoff} Hz:")
+    for axis in ("roll", "pitch"):
+        print(f"  {axis:5s} RMS {c[axis]['rms']:.3f} deg, max {c[axis]['max']:.3f} deg, mean {c[axis]['mean']:+.3f} deg"
+              f"   (README complementary filter: {base[axis + '_deg']['rms']:.2f} / {base[axis + '_deg']['max_abs']:.2f})")
+    print(f"  tilt  RMS {c['tilt']['rms']:.3f} deg, max {c['tilt']['max']:.3f} deg; yaw (offset "
+          f"{c['yaw']['offset']:.2f} deg removed) RMS {c['yaw']['rms']:.3f}, max {c['yaw']['max']:.3f} deg")
+    print(f"  final gyro bias (FRD) {np.array2string(c['final_gyro_bias'], precision=6)} vs EKF2 "
+          f"{np.array2string(c['final_gyro_bias_ref'], precision=6)} rad/s: max diff {c['gyro_bias_error_max']:.2e}")
+    print(f"  accel updates used/skipped {r.counters['accel_updates_used']}/{r.counters['accel_updates_skipped']}, "
+          f"mag used/rejected {r.counters['mag_updates_used']}/{r.counters['mag_updates_rejected']} "
+          f"(reference |B| {r.counters['mag_norm_reference']:.3f} G)")
+    assert c["roll"]["rms"] < 0.5 and c["pitch"]["rms"] < 0.5
+    assert c["roll"]["max"] < 2.0 and c["pitch"]["max"] < 2.0
+    assert c["gyro_bias_error_max"] < 1e-3
+    # The field is disturbed once armed: (nearly) every in-flight sample is rejected.
+    assert r.counters["mag_updates_rejected"] >= 0.95 * len(log.t_mag)
+
+
+def test_replayed_rates_and_accelerations_against_px4(log, replayed):
+    """The KF's rate and angular acceleration next to PX4's filtered ones (not a target:
+    PX4 low-passes them differently); printed, and checked to be the same signal."""
+    t_rate = np.asarray(log.t_rate)
+    flying = fd._flying_mask(t_rate, log.flying_intervals)
+    rates = np.stack([np.interp(t_rate, replayed.time, replayed.body_rates_px4[:, i]) for i in range(3)], 1)
+    acc = np.stack([np.interp(t_rate, replayed.time, replayed.body_angular_acceleration_px4[:, i])
+                    for i in range(3)], 1)
+    rate_err = np.sqrt(np.mean((rates - log.rate_ref)[flying] ** 2, axis=0))
+    rate_rms = np.sqrt(np.mean(np.asarray(log.rate_ref)[flying] ** 2, axis=0))
+    acc_corr = [np.corrcoef(acc[flying, i], np.asarray(log.ang_accel_ref)[flying, i])[0, 1] for i in range(3)]
+    print(f"\nbody rates vs PX4 vehicle_angular_velocity: RMS difference {np.array2string(rate_err, precision=4)} "
+          f"rad/s (signal RMS {np.array2string(rate_rms, precision=3)}); angular acceleration correlation "
+          f"{np.array2string(np.array(acc_corr), precision=2)}")
+    assert np.all(rate_err < 0.25 * rate_rms)
+    assert min(acc_corr[:2]) > 0.5
+
+
+def test_replay_result_frames_and_dataframe(log, replayed):
+    # The same log given as arrays already in our frame gives the same estimates.
+    arrays = {"t": log.t_imu, "gyro": fd.frd_to_flu(log.gyro), "accel": fd.frd_to_flu(log.accel),
+              "t_mag": log.t_mag, "mag": fd.frd_to_flu(log.mag), "flying_intervals": log.flying_intervals}
+    again = fd.replay(arrays, params=replayed.params, frame="FLU")
+    assert np.allclose(again.euler, replayed.euler, atol=1e-12)
+    assert np.allclose(replayed.euler_px4[:, 1], -replayed.euler[:, 1])
+    assert np.allclose(replayed.gyro_bias_px4[:, 1:], -replayed.gyro_bias[:, 1:])
+    df = replayed.to_dataframe()
+    assert len(df) == len(log.t_imu)
+    assert {"time_s", "roll_rad", "bias_z_rad_s", "pdot_rad_s2", "phiddot_rad_s2", "P_roll", "P_rdot"} <= set(df)
+    # Initialisation from the rest window: roll/pitch of the mean accelerometer, its gyro mean.
+    rest = log.t_imu < log.takeoff_time - fd.REST_MARGIN
+    assert np.allclose(replayed.initial_gyro_bias, fd.frd_to_flu(log.gyro[rest]).mean(axis=0))
+    tilt = qr.euler_from_gravity(fd.frd_to_flu(log.accel[rest]).mean(axis=0))
+    assert np.allclose(replayed.initial_euler[:2], tilt[:2])
+    ref_start = fd.replay(log, initial_yaw="reference")
+    assert ref_start.initial_euler[2] == pytest.approx(fd.euler_px4_to_ours(log.euler_ref[0])[2])

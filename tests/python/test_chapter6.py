@@ -61,12 +61,18 @@ def test_helix_af_flies_and_logs_the_estimates(helix_af_run):
     # covariance diagonals are logged, positive and finite
     assert np.all(log.attitude_covariance > 0) and np.all(np.isfinite(log.attitude_covariance))
     assert np.all(log.rate_covariance > 0)
-    # the KF's Euler acceleration estimate correlates with the truth
-    a_true = log.euler_accelerations[after, 0]
-    a_hat = log.euler_acceleration_estimate[after, 0]
-    corr = np.corrcoef(a_true, a_hat)[0, 1]
-    print("roll acceleration estimate vs truth: correlation", corr)
-    assert corr > 0.5
+    # The KF's Euler accelerations (what acceleration feedback feeds back) follow the
+    # truth within the KF's band (~127 rad/s, ~11 ms lag): compare 50 ms averages, which
+    # leave out the turbulence torque's white part that no causal filter can follow.
+    kernel = np.ones(50) / 50
+    for axis in (0, 1):
+        a_true = np.convolve(log.euler_accelerations[after, axis], kernel, "same")
+        a_hat = np.convolve(log.euler_acceleration_estimate[after, axis], kernel, "same")
+        corr = np.corrcoef(a_true, a_hat)[0, 1]
+        err, signal = np.sqrt(((a_hat - a_true) ** 2).mean()), np.sqrt((a_true ** 2).mean())
+        print(f"axis {axis}: 50 ms Euler acceleration estimate vs truth: correlation {corr:.3f}, "
+              f"error RMS {err:.3f} of signal RMS {signal:.3f} rad/s^2")
+        assert corr > 0.9 and err < 0.5 * signal
     # the optimiser ran every step, within its bounds
     assert np.all(log.allocation_iterations > 0)
     lo, hi = np.asarray(s.allocation.lower), np.asarray(s.allocation.upper)

@@ -1,5 +1,6 @@
 // Prints closed-loop steps per second of the scenario presets with each DOB
-// variant (best of 5 runs of 20 simulated seconds each), one thread.
+// variant, and of the chapter 6 preset (helix_af) with each allocation method and
+// attitude stack (best of 5 runs of 20 simulated seconds each), one thread.
 //
 //   ./build/<dir>/bench_closed_loop
 
@@ -45,6 +46,21 @@ int main() {
       }
       std::printf("  %-5s %-14s %10.0f steps/s\n", preset, v.name, best_steps_per_second(s));
     }
+  }
+  const Scenario chapter6 = Scenario::helix_af();
+  struct Stack {
+    const char* name;
+    AllocationMethod method;
+    EstimatorKind estimator;
+  };
+  const Stack stacks[] = {{"analytical, cascade", AllocationMethod::analytical, EstimatorKind::cascade},
+                          {"slsqp, cascade", AllocationMethod::slsqp, EstimatorKind::cascade},
+                          {"fast, cascade", AllocationMethod::fast, EstimatorKind::cascade}};
+  for (const Stack& st : stacks) {
+    Scenario s = chapter6;
+    s.allocation.method = st.method;
+    s.estimator_kind = st.estimator;
+    std::printf("  helix_af %-22s %10.0f steps/s\n", st.name, best_steps_per_second(s));
   }
   return 0;
 }

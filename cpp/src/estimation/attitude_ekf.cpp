@@ -174,10 +174,20 @@ void AttitudeEkf::predict(const Eigen::Vector3d& gyro, double dt) {
   const Matrix6 f = propagation_jacobian(x_, gyro, dt);
   const Eigen::Matrix3d t = euler_rate_matrix(x_.head<3>());
   x_ = propagate(x_, gyro, dt);
-  Matrix6 p = f * p_ * f.transpose();
-  p.topLeftCorner<3, 3>() += (gyro_var_density_ * dt) * (t * t.transpose());
-  p.diagonal().tail<3>().array() += bias_var_density_ * dt;
-  p_ = 0.5 * (p + p.transpose());
+  // P <- F P F' + Q by blocks: F = [A B; 0 I] (the bias is a random walk), so with
+  // P = [P11 P12; P12' P22]: N = A P12 + B P22 is the new P12, the new P11 is
+  // (A P11 + B P12') A' + N B', and P22 only gains its process noise. Six 3x3 products
+  // instead of two dense 6x6 ones.
+  const Eigen::Matrix3d a = f.topLeftCorner<3, 3>(), b = f.topRightCorner<3, 3>();
+  const Eigen::Matrix3d p11 = p_.topLeftCorner<3, 3>(), p12 = p_.topRightCorner<3, 3>();
+  const Eigen::Matrix3d p22 = p_.bottomRightCorner<3, 3>();
+  const Eigen::Matrix3d n = a * p12 + b * p22;
+  Eigen::Matrix3d q11 = (a * p11 + b * p12.transpose()) * a.transpose() + n * b.transpose();
+  q11 += (gyro_var_density_ * dt) * (t * t.transpose());
+  p_.topLeftCorner<3, 3>() = 0.5 * (q11 + q11.transpose());
+  p_.topRightCorner<3, 3>() = n;
+  p_.bottomLeftCorner<3, 3>() = n.transpose();
+  p_.diagonal().tail<3>().array() += bias_var_density_ * dt;
   last_gyro_ = gyro;
   last_dt_ = dt;
 }
@@ -226,8 +236,10 @@ bool AttitudeEkf::accelerometer_update(const Eigen::Vector3d& specific_force,
   const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
   x_ += k * y;
   wrap_yaw_state();
-  const Matrix6 a = Matrix6::Identity() - k * h;
-  Matrix6 p = a * p_ * a.transpose() + variance * (k * k.transpose());
+  // Joseph form (I - K H) P (I - K H)' + K R K', evaluated as two rank-3 corrections
+  // (P1 = P - K (H P); P1 - (P1 H') K' + R K K') instead of dense 6x6 products.
+  const Matrix6 p1 = p_ - k * pht.transpose();  // H P = (P H')' as P is symmetric
+  Matrix6 p = p1 - (p1 * h.transpose()) * k.transpose() + variance * (k * k.transpose());
   p_ = 0.5 * (p + p.transpose());
   ++accel_used_;
   return true;
@@ -240,9 +252,9 @@ void AttitudeEkf::update_yaw(double yaw_measured) {
   const Vector6 k = p_.col(2) / s;
   x_ += k * y;
   wrap_yaw_state();
-  Matrix6 a = Matrix6::Identity();
-  a.col(2) -= k;
-  Matrix6 p = a * p_ * a.transpose() + yaw_var_ * (k * k.transpose());
+  // Joseph form with H = e_3' and the optimal gain k = P e_3 / S reduces exactly to the
+  // symmetric rank-1 downdate P - S k k' (the Schur complement; SPD for R > 0).
+  Matrix6 p = p_ - s * (k * k.transpose());
   p_ = 0.5 * (p + p.transpose());
 }
 

@@ -66,7 +66,10 @@
 //
 // Covariance: the measurement update is in Joseph form,
 //   P = (I - K H) P (I - K H)^T + K R K^T,   then P = (P + P^T) / 2,
-// so P stays symmetric positive definite over long runs (tested over 1e5 steps).
+// so P stays symmetric positive definite over long runs (tested over 1e5 steps). For
+// the scalar compass update (H = e_3^T, optimal gain) that form equals the rank-1
+// downdate P - S k k^T exactly, which is what we evaluate; the prediction exploits
+// F = [A B; 0 I] blockwise (the hot loop's cost, README "Benchmarks").
 //
 // Defaults are chosen for the simulator (ImuParams defaults, cpp/src/sim/scenario.cpp
 // hover preset, 1 kHz):

@@ -10,46 +10,13 @@
 #include <stdexcept>
 #include <string>
 
+#include "binding_helpers.hpp"
 #include "params_binding.hpp"
 #include "quadrobust/control/nested_attitude_controller.hpp"
 
 namespace quadrobust::bindings {
 
 namespace py = pybind11;
-
-namespace {
-
-/// A 3-vector from any array-like with 3 entries ((3,), (3, 1), (1, 3), lists, any order);
-/// anything else raises ValueError naming the argument (as in bindings/control.cpp).
-using ArrayLike = py::array_t<double, py::array::forcecast>;
-Eigen::Vector3d vec3(const ArrayLike& a, const char* where) {
-  const py::ssize_t nd = a.ndim();
-  const bool ok = a.size() == 3 && (nd == 1 || (nd == 2 && (a.shape(0) == 1 || a.shape(1) == 1)));
-  if (!ok) {
-    std::string shape;
-    for (py::ssize_t i = 0; i < nd; ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
-    if (nd == 1) shape += ",";
-    throw std::invalid_argument(std::string(where) + " (shape (" + shape +
-                                ")) must have 3 entries: shape (3,), (3, 1) or (1, 3)");
-  }
-  const auto flat = a.attr("reshape")(-1).cast<ArrayLike>();
-  const auto view = flat.unchecked<1>();
-  return {view(0), view(1), view(2)};
-}
-
-std::string repr_of(const py::object& obj, const char* name, std::initializer_list<const char*> fields) {
-  std::string out = std::string(name) + "(";
-  bool first = true;
-  for (const char* f : fields) {
-    py::object v = obj.attr(f);
-    if (py::hasattr(v, "tolist")) v = v.attr("tolist")();
-    out += (first ? "" : ", ") + std::string(f) + "=" + py::repr(v).cast<std::string>();
-    first = false;
-  }
-  return out + ")";
-}
-
-}  // namespace
 
 void define_nested_attitude(py::module_& m) {
   using P = NestedAttitudeParams;
@@ -89,7 +56,7 @@ void define_nested_attitude(py::module_& m) {
       .def_readonly("saturated", &NestedAttitudeOutput::saturated,
                     "True when the rate-reference limit acted on some axis")
       .def("__repr__", [](const NestedAttitudeOutput& o) {
-        return repr_of(py::cast(o), "NestedAttitudeOutput",
+        return repr_fields(py::cast(o), "NestedAttitudeOutput",
                        {"torque", "rate_reference", "acceleration_reference", "acceleration_error",
                         "error", "saturated"});
       });

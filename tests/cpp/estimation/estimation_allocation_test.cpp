@@ -1,32 +1,17 @@
 // CascadeEstimator::update / update_attitude / update_magnetometer (and so the EKF and
-// the rate KF steps) allocate nothing. This file replaces the global operator new/delete
+// the rate KF steps) allocate nothing. This file replaces (counting_allocator.hpp) the global operator new/delete
 // of the estimation test executable with counting versions (one executable per area, so
 // no other area is affected; the other estimation tests only see a counter).
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
-#include <cstdlib>
-#include <new>
 
+#include "counting_allocator.hpp"
 #include "quadrobust/estimation/cascade_estimator.hpp"
 
 namespace {
-std::atomic<long> g_allocations{0};
-
-void* counted_alloc(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
+using quadrobust::testing::g_allocations;
 }  // namespace
-
-void* operator new(std::size_t n) { return counted_alloc(n); }
-void* operator new[](std::size_t n) { return counted_alloc(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace quadrobust {
 namespace {

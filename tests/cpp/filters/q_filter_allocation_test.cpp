@@ -1,31 +1,16 @@
 // QFilter::update, reset and the steady-state paths allocate nothing. This file
-// replaces the global operator new/delete of the filters test executable with
+// replaces (counting_allocator.hpp) the global operator new/delete of the filters test executable with
 // counting versions (one executable per test area, so no other area is affected).
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
-#include <cstdlib>
-#include <new>
 
+#include "counting_allocator.hpp"
 #include "quadrobust/filters/q_filter.hpp"
 
 namespace {
-std::atomic<long> g_allocations{0};
-
-void* counted_alloc(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
+using quadrobust::testing::g_allocations;
 }  // namespace
-
-void* operator new(std::size_t n) { return counted_alloc(n); }
-void* operator new[](std::size_t n) { return counted_alloc(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace quadrobust {
 namespace {

@@ -21,18 +21,55 @@ double wrap_angle(double angle) {
 }
 
 /// J(Theta) = d (T(Theta) u) / d Theta.
-Eigen::Matrix3d kinematics_jacobian(const Eigen::Vector3d& euler, const Eigen::Vector3d& u) {
-  const double cf = std::cos(euler.x()), sf = std::sin(euler.x());
-  const double ct = std::cos(euler.y()), st = std::sin(euler.y());
-  const double a = sf * u.y() + cf * u.z();
-  const double c = cf * u.y() - sf * u.z();
+Eigen::Matrix3d kinematics_jacobian(const EulerTrig& e, const Eigen::Vector3d& u) {
+  const double a = e.sf * u.y() + e.cf * u.z();
+  const double c = e.cf * u.y() - e.sf * u.z();
   Eigen::Matrix3d j = Eigen::Matrix3d::Zero();
-  j(0, 0) = st / ct * c;
+  j(0, 0) = e.st / e.ct * c;
   j(1, 0) = -a;
-  j(2, 0) = c / ct;
-  j(0, 1) = a / (ct * ct);
-  j(2, 1) = a * st / (ct * ct);
+  j(2, 0) = c / e.ct;
+  j(0, 1) = a / (e.ct * e.ct);
+  j(2, 1) = a * e.st / (e.ct * e.ct);
   return j;
+}
+
+/// T(Theta) of eq 3.8 from the angles' sines and cosines.
+Eigen::Matrix3d rate_matrix(const EulerTrig& e) {
+  Eigen::Matrix3d t;
+  const double tt = e.st / e.ct;
+  t << 1.0, e.sf * tt, e.cf * tt,
+       0.0, e.cf,      -e.sf,
+       0.0, e.sf / e.ct, e.cf / e.ct;
+  return t;
+}
+
+/// The midpoint step of eq 6.15 and its Jacobian, with the trigonometry of the two
+/// points computed once each (the EKF prediction's cost is mostly trigonometry).
+struct Propagation {
+  Eigen::Matrix<double, 6, 1> x;
+  Eigen::Matrix<double, 6, 6> f;
+  Eigen::Matrix3d t0;  ///< T at the start point (maps the gyro noise into the angles)
+};
+
+Propagation propagate_linearised(const Eigen::Matrix<double, 6, 1>& x, const Eigen::Vector3d& gyro,
+                                 double dt) {
+  const Eigen::Vector3d u = gyro - x.tail<3>();
+  const Eigen::Vector3d euler = x.head<3>();
+  const EulerTrig e0(euler);
+  const Eigen::Vector3d mid = euler + 0.5 * dt * e0.euler_rates(u);
+  const EulerTrig em(mid);
+  Propagation out;
+  out.x = x;
+  out.x.head<3>() = euler + dt * em.euler_rates(u);
+  out.x(2) = wrap_angle(out.x(2));
+  const Eigen::Matrix3d j0 = kinematics_jacobian(e0, u);
+  const Eigen::Matrix3d jm = kinematics_jacobian(em, u);
+  out.t0 = rate_matrix(e0);
+  const Eigen::Matrix3d tm = rate_matrix(em);
+  out.f.setIdentity();
+  out.f.topLeftCorner<3, 3>() += dt * jm * (Eigen::Matrix3d::Identity() + 0.5 * dt * j0);
+  out.f.topRightCorner<3, 3>() = -dt * (tm + 0.5 * dt * jm * out.t0);
+  return out;
 }
 
 /// m_h = Ry(theta) Rx(phi) m_body: the field with roll and pitch removed.
@@ -125,28 +162,12 @@ void AttitudeEkf::reset(const Eigen::Vector3d& euler, const Eigen::Vector3d& gyr
 void AttitudeEkf::wrap_yaw_state() { x_(2) = wrap_angle(x_(2)); }
 
 AttitudeEkf::Vector6 AttitudeEkf::propagate(const Vector6& x, const Eigen::Vector3d& gyro, double dt) {
-  const Eigen::Vector3d u = gyro - x.tail<3>();
-  const Eigen::Vector3d euler = x.head<3>();
-  const Eigen::Vector3d mid = euler + 0.5 * dt * EulerTrig(euler).euler_rates(u);
-  Vector6 out = x;
-  out.head<3>() = euler + dt * EulerTrig(mid).euler_rates(u);
-  out(2) = wrap_angle(out(2));
-  return out;
+  return propagate_linearised(x, gyro, dt).x;
 }
 
 AttitudeEkf::Matrix6 AttitudeEkf::propagation_jacobian(const Vector6& x, const Eigen::Vector3d& gyro,
                                                        double dt) {
-  const Eigen::Vector3d u = gyro - x.tail<3>();
-  const Eigen::Vector3d euler = x.head<3>();
-  const Eigen::Vector3d mid = euler + 0.5 * dt * EulerTrig(euler).euler_rates(u);
-  const Eigen::Matrix3d j0 = kinematics_jacobian(euler, u);
-  const Eigen::Matrix3d jm = kinematics_jacobian(mid, u);
-  const Eigen::Matrix3d t0 = euler_rate_matrix(euler);
-  const Eigen::Matrix3d tm = euler_rate_matrix(mid);
-  Matrix6 f = Matrix6::Identity();
-  f.topLeftCorner<3, 3>() += dt * jm * (Eigen::Matrix3d::Identity() + 0.5 * dt * j0);
-  f.topRightCorner<3, 3>() = -dt * (tm + 0.5 * dt * jm * t0);
-  return f;
+  return propagate_linearised(x, gyro, dt).f;
 }
 
 Eigen::Vector3d AttitudeEkf::accelerometer_model(const Vector6& x, double gravity,
@@ -171,9 +192,10 @@ Eigen::Matrix<double, 3, 6> AttitudeEkf::accelerometer_jacobian(const Vector6& x
 
 void AttitudeEkf::predict(const Eigen::Vector3d& gyro, double dt) {
   if (!(dt > 0.0) || !std::isfinite(dt)) throw_invalid_field("AttitudeEkf.predict", "dt", dt, "be finite and > 0");
-  const Matrix6 f = propagation_jacobian(x_, gyro, dt);
-  const Eigen::Matrix3d t = euler_rate_matrix(x_.head<3>());
-  x_ = propagate(x_, gyro, dt);
+  const Propagation step = propagate_linearised(x_, gyro, dt);
+  const Matrix6& f = step.f;
+  const Eigen::Matrix3d& t = step.t0;
+  x_ = step.x;
   // P <- F P F' + Q by blocks: F = [A B; 0 I] (the bias is a random walk), so with
   // P = [P11 P12; P12' P22]: N = A P12 + B P22 is the new P12, the new P11 is
   // (A P11 + B P12') A' + N B', and P22 only gains its process noise. Six 3x3 products

@@ -252,8 +252,18 @@ bool AttitudeEkf::accelerometer_update(const Eigen::Vector3d& specific_force,
 
   const Eigen::Matrix<double, 3, 6> h = accelerometer_jacobian(x_, params_.gravity, body_velocity);
   const Eigen::Vector3d y = f - accelerometer_model(x_, params_.gravity, last_gyro_, body_velocity);
-  const Eigen::Matrix<double, 6, 3> pht = p_ * h.transpose();
-  Eigen::Matrix3d s = h * pht;
+  // H = [h_phi h_theta | skew(v_B)]: without a body velocity only the two angle columns
+  // are non-zero, so P H' and H P H' need only those (a third of the dense products).
+  Eigen::Matrix<double, 6, 3> pht;
+  Eigen::Matrix3d s;
+  if (body_velocity.isZero(0.0)) {
+    const Eigen::Matrix<double, 3, 2> h_angles = h.leftCols<2>();
+    pht.noalias() = p_.leftCols<2>() * h_angles.transpose();
+    s.noalias() = h_angles * pht.topRows<2>();
+  } else {
+    pht.noalias() = p_ * h.transpose();
+    s.noalias() = h * pht;
+  }
   s.diagonal().array() += variance;
   const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
   x_ += k * y;
@@ -261,7 +271,13 @@ bool AttitudeEkf::accelerometer_update(const Eigen::Vector3d& specific_force,
   // Joseph form (I - K H) P (I - K H)' + K R K', evaluated as two rank-3 corrections
   // (P1 = P - K (H P); P1 - (P1 H') K' + R K K') instead of dense 6x6 products.
   const Matrix6 p1 = p_ - k * pht.transpose();  // H P = (P H')' as P is symmetric
-  Matrix6 p = p1 - (p1 * h.transpose()) * k.transpose() + variance * (k * k.transpose());
+  Eigen::Matrix<double, 6, 3> p1ht;
+  if (body_velocity.isZero(0.0)) {
+    p1ht.noalias() = p1.leftCols<2>() * h.leftCols<2>().transpose();
+  } else {
+    p1ht.noalias() = p1 * h.transpose();
+  }
+  Matrix6 p = p1 - p1ht * k.transpose() + variance * (k * k.transpose());
   p_ = 0.5 * (p + p.transpose());
   ++accel_used_;
   return true;

@@ -58,11 +58,6 @@ Eigen::Vector3d attitude_coupling(const Eigen::Vector3d& euler_rates, const Eige
   return {(iyy - izz) / ixx * q * r, (izz - ixx) / iyy * p * r, (ixx - iyy) / izz * p * q};
 }
 
-double wrap_angle(double angle) {
-  double wrapped = std::remainder(angle, kTwoPi);  // [-pi, pi]
-  if (wrapped <= -kPi) wrapped += kTwoPi;
-  return wrapped;
-}
 
 SlidingModeAttitudeController::SlidingModeAttitudeController(const SlidingModeParams& params,
                                                              double dt)

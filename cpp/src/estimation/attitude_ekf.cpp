@@ -1,5 +1,7 @@
 #include "quadrobust/estimation/attitude_ekf.hpp"
 
+#include "quadrobust/common/angles.hpp"
+
 #include <Eigen/Dense>
 #include <cmath>
 
@@ -13,12 +15,6 @@ namespace {
 constexpr double kPi = 3.141592653589793238462643383;
 constexpr double kTwoPi = 6.283185307179586476925286767;
 
-/// Wraps to (-pi, pi].
-double wrap_angle(double angle) {
-  double wrapped = std::remainder(angle, kTwoPi);
-  if (wrapped <= -kPi) wrapped += kTwoPi;
-  return wrapped;
-}
 
 /// J(Theta) = d (T(Theta) u) / d Theta.
 Eigen::Matrix3d kinematics_jacobian(const EulerTrig& e, const Eigen::Vector3d& u) {

@@ -63,6 +63,8 @@ void CascadeEstimator::fill_attitude(const Eigen::Vector3d& accel) {
   estimate_.euler_rates = trig.euler_rates(rate_kf_.rate());
   estimate_.euler_accelerations = trig.euler_accelerations(rate_kf_.rate(), rate_kf_.acceleration());
   const Eigen::Matrix3d rotation = trig.rotation();
+  rotation_ = rotation;
+  rotation_euler_ = estimate_.euler;
   estimate_.thrust_axis = rotation.col(2);
   estimate_.acceleration = rotation * accel;
   estimate_.acceleration.z() -= params_.gravity;
@@ -99,8 +101,12 @@ const StateEstimate& CascadeEstimator::update(const ImuMeasurement& imu,
     update_acceleration_aiding(measured_position);
     // The gravity part of the specific force: f - R(Theta_hat)^T a_W_hat, with the
     // attitude before this step's update (the linearisation point of the EKF update).
-    const Eigen::Matrix3d rotation = EulerTrig(ekf_.euler()).rotation();
-    const Eigen::Vector3d gravity_part = imu.accel - rotation.transpose() * aiding_acceleration_;
+    // (the rotation of the last estimate, unless the EKF moved since)
+    if (ekf_.euler() != rotation_euler_) {
+      rotation_euler_ = ekf_.euler();
+      rotation_ = EulerTrig(rotation_euler_).rotation();
+    }
+    const Eigen::Vector3d gravity_part = imu.accel - rotation_.transpose() * aiding_acceleration_;
     cascade_step(imu.gyro, imu.accel, gravity_part, dt_, params_.ekf.use_magnetometer, imu.yaw, imu.mag);
   } else {
     cascade_step(imu.gyro, imu.accel, imu.accel, dt_, params_.ekf.use_magnetometer, imu.yaw, imu.mag);

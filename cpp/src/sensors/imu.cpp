@@ -1,5 +1,7 @@
 #include "quadrobust/sensors/imu.hpp"
 
+#include "quadrobust/common/angles.hpp"
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -39,12 +41,7 @@ void ImuParams::validate() const {
   require_positive(owner, "gravity", gravity);
 }
 
-double Imu::wrap_yaw(double angle) {
-  // std::remainder is exact and lands in [-pi, pi]; move the -pi end to +pi.
-  double wrapped = std::remainder(angle, kTwoPi);
-  if (wrapped <= -kPi) wrapped += kTwoPi;
-  return wrapped;
-}
+double Imu::wrap_yaw(double angle) { return wrap_angle(angle); }
 
 Imu::Imu(const ImuParams& params, double dt, std::uint64_t seed) : params_(params), dt_(dt) {
   params_.validate();

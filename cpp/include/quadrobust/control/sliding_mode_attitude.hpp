@@ -52,6 +52,8 @@
 
 #include <Eigen/Core>
 
+#include "quadrobust/common/angles.hpp"  // wrap_angle
+
 #include "quadrobust/control/reference_angle_filter.hpp"
 
 namespace quadrobust {
@@ -89,8 +91,6 @@ double signed_power_derivative(double e, double eta);
 double switching_function(double s, double boundary_layer);
 /// Gamma of eq 7.20-7.22 from Euler rates [rad/s] and inertias [kg m^2].
 Eigen::Vector3d attitude_coupling(const Eigen::Vector3d& euler_rates, const Eigen::Vector3d& inertia);
-/// angle wrapped to (-pi, pi].
-double wrap_angle(double angle);
 
 class SlidingModeAttitudeController {
  public:

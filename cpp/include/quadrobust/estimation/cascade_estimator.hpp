@@ -145,6 +145,9 @@ class CascadeEstimator {
   RateKalmanFilter rate_kf_;
   StateEstimate estimate_;
   std::uint64_t updates_ = 0;
+  // R(Theta_hat) of the last estimate and the angles it belongs to (reused by the aiding)
+  Eigen::Matrix3d rotation_ = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d rotation_euler_ = Eigen::Vector3d::Zero();
   // position-only tracking filter of the tilt aiding (world frame)
   Eigen::Vector3d aiding_position_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d aiding_velocity_ = Eigen::Vector3d::Zero();

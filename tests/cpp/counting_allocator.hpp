@@ -4,6 +4,8 @@
 // exactly ONE source file of an area's executable (the replacement is program-wide;
 // each area is its own executable, so the other areas are unaffected).
 
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <cstdlib>
 #include <new>
@@ -27,3 +29,11 @@ void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+// The hook itself works in every executable that includes it.
+TEST(CountingAllocator, SeesAllocations) {
+  const long before = quadrobust::testing::allocation_count();
+  auto* v = new double[3];
+  delete[] v;
+  EXPECT_GT(quadrobust::testing::allocation_count(), before);
+}

@@ -16,13 +16,6 @@ using quadrobust::testing::g_allocations;
 namespace quadrobust {
 namespace {
 
-TEST(EstimationAllocation, CounterSeesAllocations) {
-  const long before = g_allocations.load();
-  auto* v = new double[3];
-  delete[] v;
-  EXPECT_GT(g_allocations.load(), before);  // the hook works
-}
-
 TEST(EstimationAllocation, CascadeUpdatesAllocateNothing) {
   CascadeEstimatorParams params;
   params.ekf.accel_lowpass_cutoff = 5.0;

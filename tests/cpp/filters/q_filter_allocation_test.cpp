@@ -15,13 +15,6 @@ using quadrobust::testing::g_allocations;
 namespace quadrobust {
 namespace {
 
-TEST(QFilterAllocation, CounterSeesAllocations) {
-  const long before = g_allocations.load();
-  auto* v = new double[3];
-  delete[] v;
-  EXPECT_GT(g_allocations.load(), before);  // the hook works
-}
-
 TEST(QFilterAllocation, UpdateAndResetAllocateNothing) {
   QFilterParams thesis;
   thesis.n_bandpass = 5;

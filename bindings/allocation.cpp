@@ -131,6 +131,13 @@ void define_allocation(py::module_& m) {
        {"fast", AllocationMethod::fast,
         "projected Newton on the box with the exact Hessian (same problem as slsqp, ~10x faster)"}});
 
+  auto warm_start = bind_string_enum<AllocationStart>(
+      m, "AllocationStart", "Where AttitudeAllocator's optimisers (slsqp, fast) start each call.",
+      {{"previous", AllocationStart::previous, "z_prev, the previous solution (the thesis's warm start)"},
+       {"previous_or_closed_form", AllocationStart::previous_or_closed_form,
+        "the lower-cost of z_prev and the bounded analytical solution (default; a reachable command is then "
+        "certified by the exact-fit stop without iterating)"}});
+
   auto params =
       ParamsClass<AttitudeAllocatorParams>(
           m, "AttitudeAllocatorParams",
@@ -139,6 +146,8 @@ void define_allocation(py::module_& m) {
           "rate_limit dt (eq 5.7). Defaults: tilt +-30 deg, yaw +-pi, U1 in [0, 36] N; rates 3, 3, 1 rad/s "
           "and 200 N/s; w = 50.")
           .field("method", &AttitudeAllocatorParams::method, "'analytical', 'slsqp' or 'fast'")
+          .field("warm_start", &AttitudeAllocatorParams::warm_start,
+                 "'previous_or_closed_form' (default) or 'previous': the optimisers' start")
           .field("lower", &AttitudeAllocatorParams::lower,
                  "z_min = [phi, theta, psi, U1] [rad, rad, rad, N]; |tilt| <= pi/2, U1 >= 0")
           .field("upper", &AttitudeAllocatorParams::upper, "z_max [rad, rad, rad, N], >= lower")
@@ -156,6 +165,10 @@ void define_allocation(py::module_& m) {
                  "stop when a full step moves no component more than this [rad, N], > 0")
           .finish();
   enum_property(params, "method", &AttitudeAllocatorParams::method, "'analytical', 'slsqp' or 'fast'", method);
+  enum_property(params, "warm_start", &AttitudeAllocatorParams::warm_start,
+                "'previous_or_closed_form' (default) or 'previous': the optimisers' start", warm_start);
+  params.def("exact_fit_cost", &AttitudeAllocatorParams::exact_fit_cost,
+             "J [m^2/s^4] at or below which a point is accepted as an exact fit: 1/2 (tolerance / nominal_mass)^2");
 
   py::class_<AllocationResult> result(m, "AllocationResult", "Outcome of one AttitudeAllocator.allocate call.");
   result
@@ -169,9 +182,9 @@ void define_allocation(py::module_& m) {
       .def_readonly("fell_back", &AllocationResult::fell_back,
                     "the bounded analytical solution replaced the method's own (failure or non-finite input)")
       .def_readonly("solver_code", &AllocationResult::solver_code,
-                    "0 analytical; nlopt::result (1..6) or NLopt's negative error code (slsqp); 4 converged, "
-                    "5 max_iterations, -4 no decrease above rounding (fast); NON_FINITE_RESULT, "
-                    "NON_FINITE_INPUT")
+                    "0 analytical; nlopt::result (1..6; 2 = exact fit) or NLopt's negative error code (slsqp); "
+                    "2 exact fit, 4 step below tolerance, 5 max_iterations, -4 no decrease above rounding "
+                    "(fast); NON_FINITE_RESULT, NON_FINITE_INPUT")
       .def_readonly("bound_active", &AllocationResult::bound_active,
                     "some component lies on a face of the call's box (magnitude or rate bound)")
       .def("__repr__", &repr_result);

@@ -1,6 +1,10 @@
 // Prints the cost of one attitude allocation (thesis ch. 5) in microseconds per call
-// for the three methods, warm started as in the control loop, over two command
-// sequences at dt = 1 ms:
+// for the three methods over two command sequences at dt = 1 ms. The two optimisers
+// run with each warm start (AttitudeAllocatorParams::warm_start): "previous" (z_prev,
+// the thesis's warm start: every call iterates) and "closed form" (the better of z_prev
+// and the bounded analytical solution, the default: an interior optimum is then
+// certified by the exact-fit stop without an iteration). The speedup column compares
+// with SLSQP at the same start.
 //   "helix": mu = the helix reference's feedforward acceleration (sim/reference_trajectory.hpp,
 //            default helix: r = 2 m, w = 0.5 rad/s) + coloured noise (white noise of
 //            0.5 m/s^2 per axis through two first-order low-passes of 50 ms: what a
@@ -43,9 +47,11 @@ struct Run {
 
 double checksum = 0.0;
 
-Run run(AllocationMethod method, const std::vector<Eigen::Vector3d>& mu, double yaw, double dt, int repetitions) {
+Run run(AllocationMethod method, AllocationStart start, const std::vector<Eigen::Vector3d>& mu, double yaw,
+        double dt, int repetitions) {
   AttitudeAllocatorParams p;
   p.method = method;
+  p.warm_start = start;
   Run out;
   out.z.resize(mu.size());
   out.ok.resize(mu.size());
@@ -78,33 +84,46 @@ Run run(AllocationMethod method, const std::vector<Eigen::Vector3d>& mu, double 
 }
 
 void table(const char* name, const std::vector<Eigen::Vector3d>& mu, double yaw, double dt) {
-  const Run analytical = run(AllocationMethod::analytical, mu, yaw, dt, 9);
-  const Run slsqp = run(AllocationMethod::slsqp, mu, yaw, dt, 3);
-  const Run fast = run(AllocationMethod::fast, mu, yaw, dt, 9);
-  auto max_diff = [&](const Run& r) {
+  constexpr AllocationStart kPrevious = AllocationStart::previous;
+  constexpr AllocationStart kClosedForm = AllocationStart::previous_or_closed_form;
+  const Run analytical = run(AllocationMethod::analytical, kClosedForm, mu, yaw, dt, 9);
+  const Run slsqp_previous = run(AllocationMethod::slsqp, kPrevious, mu, yaw, dt, 3);
+  const Run fast_previous = run(AllocationMethod::fast, kPrevious, mu, yaw, dt, 9);
+  const Run slsqp = run(AllocationMethod::slsqp, kClosedForm, mu, yaw, dt, 5);
+  const Run fast = run(AllocationMethod::fast, kClosedForm, mu, yaw, dt, 9);
+  auto max_diff = [&](const Run& r, const Run& reference) {
     double d = 0.0;
     for (std::size_t k = 0; k < mu.size(); ++k) {
-      if (r.ok[k] && slsqp.ok[k]) d = std::max(d, (r.z[k] - slsqp.z[k]).cwiseAbs().maxCoeff());
+      if (r.ok[k] && reference.ok[k]) d = std::max(d, (r.z[k] - reference.z[k]).cwiseAbs().maxCoeff());
     }
     return d;
   };
   std::printf("\n%s: %zu commands, dt = %g s\n", name, mu.size(), dt);
-  std::printf("  %-11s %10s %9s %10s %10s %10s %14s\n", "method", "us/call", "speedup", "mean iter", "bound [%]",
-              "fallbacks", "max|z-z_sqp|");
-  auto row = [&](const char* m, const Run& r, bool compare) {
-    std::printf("  %-11s %10.3f %9.1f %10.2f %10.1f %10ld ", m, r.us_per_call, slsqp.us_per_call / r.us_per_call,
-                r.mean_iterations, 100.0 * r.bound_share, r.fallbacks);
-    if (compare) {
-      std::printf("%14.2e\n", max_diff(r));
+  std::printf("  %-11s %-12s %9s %9s %10s %10s %10s %14s\n", "method", "start", "us/call", "speedup", "mean iter",
+              "bound [%]", "fallbacks", "max|z-z_sqp|");
+  auto row = [&](const char* m, const char* start, const Run& r, const Run* reference) {
+    std::printf("  %-11s %-12s %9.3f ", m, start, r.us_per_call);
+    if (reference) {
+      std::printf("%9.1f ", reference->us_per_call / r.us_per_call);
+    } else {
+      std::printf("%9s ", "-");
+    }
+    std::printf("%10.2f %10.1f %10ld ", r.mean_iterations, 100.0 * r.bound_share, r.fallbacks);
+    if (reference && reference != &r) {
+      std::printf("%14.2e\n", max_diff(r, *reference));
     } else {
       std::printf("%14s\n", "-");
     }
   };
-  row("analytical", analytical, false);
-  row("slsqp", slsqp, false);
-  row("fast", fast, true);
-  std::printf("  converged: slsqp %ld / %zu, fast %ld / %zu\n", slsqp.converged, mu.size(), fast.converged,
-              mu.size());
+  row("analytical", "-", analytical, nullptr);
+  row("slsqp", "previous", slsqp_previous, &slsqp_previous);
+  row("fast", "previous", fast_previous, &slsqp_previous);
+  row("slsqp", "closed form", slsqp, &slsqp);
+  row("fast", "closed form", fast, &slsqp);
+  std::printf("  converged: slsqp %ld / %ld, fast %ld / %ld of %zu (previous / closed form)\n",
+              slsqp_previous.converged, slsqp.converged, fast_previous.converged, fast.converged, mu.size());
+  std::printf("  max|z - z_sqp| across the starts: slsqp %.2e, fast %.2e\n", max_diff(slsqp, slsqp_previous),
+              max_diff(fast, fast_previous));
 }
 
 }  // namespace

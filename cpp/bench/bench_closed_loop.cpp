@@ -1,6 +1,6 @@
 // Prints closed-loop steps per second of the scenario presets with each DOB
 // variant, and of the chapter 6 preset (helix_af) with each allocation method and
-// attitude stack (best of 5 runs of 20 simulated seconds each), one thread.
+// warm start of the optimisers (best of 5 runs of 20 simulated seconds each), one thread.
 //
 //   ./build/<dir>/bench_closed_loop
 
@@ -51,15 +51,21 @@ int main() {
   struct Stack {
     const char* name;
     AllocationMethod method;
-    EstimatorKind estimator;
+    AllocationStart start;
   };
-  const Stack stacks[] = {{"analytical, cascade", AllocationMethod::analytical, EstimatorKind::cascade},
-                          {"slsqp, cascade", AllocationMethod::slsqp, EstimatorKind::cascade},
-                          {"fast, cascade", AllocationMethod::fast, EstimatorKind::cascade}};
+  // The optimisers with the default start (z_prev or the closed form, whichever has the
+  // lower cost) and with the thesis's warm start at z_prev alone.
+  constexpr AllocationStart kDefault = AllocationStart::previous_or_closed_form;
+  constexpr AllocationStart kPrevious = AllocationStart::previous;
+  const Stack stacks[] = {{"analytical", AllocationMethod::analytical, kDefault},
+                          {"slsqp", AllocationMethod::slsqp, kDefault},
+                          {"fast", AllocationMethod::fast, kDefault},
+                          {"slsqp, start previous", AllocationMethod::slsqp, kPrevious},
+                          {"fast, start previous", AllocationMethod::fast, kPrevious}};
   for (const Stack& st : stacks) {
     Scenario s = chapter6;
     s.allocation.method = st.method;
-    s.estimator_kind = st.estimator;
+    s.allocation.warm_start = st.start;
     std::printf("  helix_af %-22s %10.0f steps/s\n", st.name, best_steps_per_second(s));
   }
   return 0;

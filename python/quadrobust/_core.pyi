@@ -8,7 +8,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AccelGateMode', 'AccelerationDob', 'AllocationMethod', 'AllocationResult', 'AttitudeAllocator', 'AttitudeAllocatorParams', 'AttitudeControllerKind', 'AttitudeEkf', 'AttitudeEkfParams', 'AttitudeReference', 'CascadeEstimator', 'CascadeEstimatorParams', 'DivergenceError', 'DobMode', 'DobSettings', 'DrydenParams', 'DrydenTurbulence', 'EstimatorKind', 'HarmonicSeries', 'Imu', 'ImuMeasurement', 'ImuParams', 'Mixer', 'MixerOutput', 'NestedAttitudeController', 'NestedAttitudeOutput', 'NestedAttitudeParams', 'ParameterError', 'PassThroughEstimatorParams', 'PeriodicDisturbance', 'PlantInput', 'PositionControlOutput', 'PositionController', 'PositionControllerParams', 'PositionReference', 'PositionSensor', 'PositionSensorParams', 'QFilter', 'QFilterDesign', 'QFilterParams', 'Quadrotor', 'QuadrotorParams', 'QuadrotorState', 'RateKalmanFilter', 'RateKalmanFilterParams', 'ReferenceAngleFilter', 'ReferenceAngleFilterParams', 'ReferenceKind', 'ReferenceParams', 'RunMetrics', 'Scenario', 'SimulationLog', 'SlidingModeAttitudeController', 'SlidingModeOutput', 'SlidingModeParams', 'StateEstimate', 'VelocityDob', 'WindField', 'WindParams', 'allocation_jacobian', 'allocation_output', 'analytical_allocation', 'attitude_coupling', 'benchmark_allocation', 'body_rate_matrix', 'convex_hull_area', 'design_summary', 'euler_from_gravity', 'euler_rate_matrix', 'heading_from_magnetometer', 'helix_allocation_commands', 'magnetic_dip', 'q_filter_response', 'q_filter_sensitivity', 'replay_flight_log', 'rotation_matrix', 'set_position_bandwidth', 'signed_power', 'signed_power_derivative', 'simulate', 'switching_function', 'wrap_angle']
+__all__: list[str] = ['AccelGateMode', 'AccelerationDob', 'AllocationMethod', 'AllocationResult', 'AllocationStart', 'AttitudeAllocator', 'AttitudeAllocatorParams', 'AttitudeControllerKind', 'AttitudeEkf', 'AttitudeEkfParams', 'AttitudeReference', 'CascadeEstimator', 'CascadeEstimatorParams', 'DivergenceError', 'DobMode', 'DobSettings', 'DrydenParams', 'DrydenTurbulence', 'EstimatorKind', 'HarmonicSeries', 'Imu', 'ImuMeasurement', 'ImuParams', 'Mixer', 'MixerOutput', 'NestedAttitudeController', 'NestedAttitudeOutput', 'NestedAttitudeParams', 'ParameterError', 'PassThroughEstimatorParams', 'PeriodicDisturbance', 'PlantInput', 'PositionControlOutput', 'PositionController', 'PositionControllerParams', 'PositionReference', 'PositionSensor', 'PositionSensorParams', 'QFilter', 'QFilterDesign', 'QFilterParams', 'Quadrotor', 'QuadrotorParams', 'QuadrotorState', 'RateKalmanFilter', 'RateKalmanFilterParams', 'ReferenceAngleFilter', 'ReferenceAngleFilterParams', 'ReferenceKind', 'ReferenceParams', 'RunMetrics', 'Scenario', 'SimulationLog', 'SlidingModeAttitudeController', 'SlidingModeOutput', 'SlidingModeParams', 'StateEstimate', 'VelocityDob', 'WindField', 'WindParams', 'allocation_jacobian', 'allocation_output', 'analytical_allocation', 'attitude_coupling', 'benchmark_allocation', 'body_rate_matrix', 'convex_hull_area', 'design_summary', 'euler_from_gravity', 'euler_rate_matrix', 'heading_from_magnetometer', 'helix_allocation_commands', 'magnetic_dip', 'q_filter_response', 'q_filter_sensitivity', 'replay_flight_log', 'rotation_matrix', 'set_position_bandwidth', 'signed_power', 'signed_power_derivative', 'simulate', 'switching_function', 'wrap_angle']
 class DivergenceError(RuntimeError):
     """
     A simulation left the region where its numbers mean anything; the message says when (time and step) and why.
@@ -2664,12 +2664,65 @@ class AllocationMethod:
     @property
     def value(self) -> int:
         ...
+class AllocationStart:
+    """
+    Where AttitudeAllocator's optimisers (slsqp, fast) start each call.
+    
+    Members:
+    
+      previous : z_prev, the previous solution (the thesis's warm start)
+    
+      previous_or_closed_form : the lower-cost of z_prev and the bounded analytical solution (default; a reachable command is then certified by the exact-fit stop without iterating)
+    """
+    __members__: typing.ClassVar[dict[str, AllocationStart]]
+    previous: typing.ClassVar[AllocationStart]
+    previous_or_closed_form: typing.ClassVar[AllocationStart]
+    @typing.overload
+    def __eq__(self, other: AllocationStart) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    @typing.overload
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __init__(self, name: str) -> None:
+        """
+        From the name as a string.
+        """
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: AllocationStart) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
 class AttitudeAllocatorParams:
     """
     Attitude allocation of thesis ch. 5: minimise 1/2 |mu - B(z)|^2 + w (psi - psi_ref)^2 over z = [phi, theta, psi, U1] subject to lower <= z <= upper (eq 5.6) and |z - z_prev| <= rate_limit dt (eq 5.7). Defaults: tilt +-30 deg, yaw +-pi, U1 in [0, 36] N; rates 3, 3, 1 rad/s and 200 N/s; w = 50.
     """
     __hash__: typing.ClassVar[None] = None
-    field_names: typing.ClassVar[tuple] = ('method', 'lower', 'upper', 'rate_limit', 'yaw_weight', 'min_vertical_acceleration', 'nominal_mass', 'gravity', 'max_iterations', 'tolerance')
+    field_names: typing.ClassVar[tuple] = ('method', 'warm_start', 'lower', 'upper', 'rate_limit', 'yaw_weight', 'min_vertical_acceleration', 'nominal_mass', 'gravity', 'max_iterations', 'tolerance')
     def __copy__(self) -> AttitudeAllocatorParams:
         ...
     def __deepcopy__(self, memo: dict) -> AttitudeAllocatorParams:
@@ -2680,12 +2733,16 @@ class AttitudeAllocatorParams:
         ...
     def __init__(self, **kwargs) -> None:
         """
-        Keyword construction; omitted fields keep their defaults. Valid keywords: method, lower, upper, rate_limit, yaw_weight, min_vertical_acceleration, nominal_mass, gravity, max_iterations, tolerance.
+        Keyword construction; omitted fields keep their defaults. Valid keywords: method, warm_start, lower, upper, rate_limit, yaw_weight, min_vertical_acceleration, nominal_mass, gravity, max_iterations, tolerance.
         """
     def __repr__(self) -> str:
         ...
     def __setstate__(self, arg0: dict) -> None:
         ...
+    def exact_fit_cost(self) -> float:
+        """
+        J [m^2/s^4] at or below which a point is accepted as an exact fit: 1/2 (tolerance / nominal_mass)^2
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -2767,6 +2824,14 @@ class AttitudeAllocatorParams:
     def upper(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"]) -> None:
         ...
     @property
+    def warm_start(self) -> AllocationStart:
+        """
+        'previous_or_closed_form' (default) or 'previous': the optimisers' start
+        """
+    @warm_start.setter
+    def warm_start(self, arg1: typing.Any) -> None:
+        ...
+    @property
     def yaw_weight(self) -> float:
         """
         w [m^2/(s^4 rad^2)], >= 0; 0 = the thesis's cost, where yaw is free and drifts
@@ -2815,7 +2880,7 @@ class AllocationResult:
     @property
     def solver_code(self) -> int:
         """
-        0 analytical; nlopt::result (1..6) or NLopt's negative error code (slsqp); 4 converged, 5 max_iterations, -4 no decrease above rounding (fast); NON_FINITE_RESULT, NON_FINITE_INPUT
+        0 analytical; nlopt::result (1..6; 2 = exact fit) or NLopt's negative error code (slsqp); 2 exact fit, 4 step below tolerance, 5 max_iterations, -4 no decrease above rounding (fast); NON_FINITE_RESULT, NON_FINITE_INPUT
         """
     @property
     def z(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 1]"]:

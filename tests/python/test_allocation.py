@@ -45,6 +45,38 @@ def test_method_is_a_string_enum():
     assert qr.AllocationMethod("fast") == qr.AllocationMethod.fast
 
 
+def test_warm_start_is_a_string_enum():
+    p = P()
+    assert p.warm_start == qr.AllocationStart.previous_or_closed_form
+    p.warm_start = "previous"
+    assert p.warm_start == qr.AllocationStart.previous
+    assert pickle.loads(pickle.dumps(p)).warm_start == qr.AllocationStart.previous
+    with pytest.raises(ValueError, match="AllocationStart \\('closed_form'\\) must be one of 'previous', "):
+        p.warm_start = "closed_form"
+    assert p.exact_fit_cost() == pytest.approx(0.5 * (p.tolerance / p.nominal_mass) ** 2)
+
+
+@pytest.mark.parametrize("method", ["slsqp", "fast"])
+def test_both_warm_starts_reach_the_same_solutions(method):
+    # A noisy helix-like command sequence with a burst that saturates the rate box: the
+    # closed-form start changes the work done, not the answer.
+    rng = np.random.default_rng(8)
+    t = np.arange(0.0, 3.0, 0.001)
+    mu = np.column_stack([-0.5 * np.cos(0.5 * t), -0.5 * np.sin(0.5 * t), np.zeros_like(t)])
+    mu += np.cumsum(rng.normal(0.0, 0.01, mu.shape), axis=0)
+    mu[1500:1700] += rng.normal(0.0, 3.0, (200, 3))
+    out = {}
+    for start in ("previous", "previous_or_closed_form"):
+        out[start] = qr.AttitudeAllocator(P(method=method, warm_start=start), 0.001).allocate_many(mu, 0.05)
+        assert np.all(out[start]["converged"]) and not np.any(out[start]["fell_back"])
+    a, b = out["previous"], out["previous_or_closed_form"]
+    np.testing.assert_allclose(a["z"], b["z"], atol=1e-7)
+    print(f"{method}: mean iterations from z_prev {a['iterations'].mean():.2f}, "
+          f"from the better start {b['iterations'].mean():.2f}")
+    assert b["iterations"].mean() < 0.5 * a["iterations"].mean()
+    assert np.all(b["bound_active"][1500:1700])  # the burst did make the optimisers work
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
@@ -67,7 +99,7 @@ def test_bad_params_raise_value_error_naming_the_field(kwargs, message):
         P(**kwargs)
 
 
-@pytest.mark.parametrize("field", [f for f in P.field_names if f not in ("method", "max_iterations")])
+@pytest.mark.parametrize("field", [f for f in P.field_names if f not in ("method", "warm_start", "max_iterations")])
 def test_every_float_field_rejects_nan(field):
     value = [math.nan] * 4 if field in VECTOR_FIELDS else math.nan
     index = r"\[0\]" if field in VECTOR_FIELDS else ""
@@ -194,7 +226,8 @@ def test_yaw_drifts_without_the_yaw_term():
     mu = np.column_stack([3 * np.cos(0.5 * t), 3 * np.sin(0.5 * t), np.zeros_like(t)])
     drift = {}
     for w in (0.0, 50.0):
-        out = qr.AttitudeAllocator(P(method="fast", yaw_weight=w), 0.001).allocate_many(mu, 0.0)
+        p = P(method="fast", yaw_weight=w, warm_start="previous")  # the thesis's warm start
+        out = qr.AttitudeAllocator(p, 0.001).allocate_many(mu, 0.0)
         assert np.max(np.abs(out["mu_applied"][1000:] - mu[1000:])) < 1e-6
         drift[w] = np.max(np.abs(out["z"][:, 2]))
     print(f"max |psi - psi_ref|: w = 0: {drift[0.0]:.3f} rad, w = 50: {drift[50.0]:.2e} rad")

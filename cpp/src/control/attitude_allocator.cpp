@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <utility>
 
@@ -282,6 +283,21 @@ AllocationResult AttitudeAllocator::analytical(const Eigen::Vector3d& mu, double
   return r;
 }
 
+AttitudeAllocator::Start AttitudeAllocator::start_point(const AllocationCost& cost, const Eigen::Vector4d& lo,
+                                                        const Eigen::Vector4d& hi) const {
+  // z_prev lies in [lo, hi] by construction of the box; the projection only guards rounding.
+  Start previous{z_prev_.cwiseMax(lo).cwiseMin(hi), std::numeric_limits<double>::quiet_NaN(),
+                 Eigen::Vector3d::Zero()};
+  if (params_.warm_start == AllocationStart::previous) return previous;
+  const AllocationResult closed_form = bounded_analytical(cost, lo, hi);  // inside [lo, hi]
+  const Start candidate{closed_form.z, closed_form.cost, closed_form.mu_applied};
+  // An exact fit cannot be improved on (J >= 0): no need to look at z_prev.
+  if (closed_form.cost <= params_.exact_fit_cost()) return candidate;
+  previous.cost = cost.evaluate(previous.z, nullptr, nullptr, nullptr, &previous.mu_applied);
+  // Ties keep z_prev (a NaN cost compares false and keeps it too).
+  return closed_form.cost < previous.cost ? candidate : previous;
+}
+
 AllocationResult AttitudeAllocator::allocate(const Eigen::Vector3d& mu, double yaw_reference) {
   ++solve_count_;
   const Eigen::Vector4d lo = box_lower(), hi = box_upper();
@@ -294,10 +310,10 @@ AllocationResult AttitudeAllocator::allocate(const Eigen::Vector3d& mu, double y
       break;
     case AllocationMethod::slsqp:
       // Non-finite input goes through NLopt on purpose: its failure path handles it.
-      r = solve_slsqp(cost, lo, hi);
+      r = solve_slsqp(cost, finite_input ? start_point(cost, lo, hi).z : z_prev_, lo, hi);
       break;
     case AllocationMethod::fast:
-      if (finite_input) r = solve_fast(cost, lo, hi);
+      if (finite_input) r = solve_fast(cost, start_point(cost, lo, hi), lo, hi);
       if (!finite_input || !r.z.allFinite() || r.solver_code == AllocationResult::kNonFiniteResult) {
         const int code = finite_input ? AllocationResult::kNonFiniteResult : AllocationResult::kNonFiniteInput;
         const int iterations = finite_input ? r.iterations : 0;

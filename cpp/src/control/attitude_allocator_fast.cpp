@@ -78,12 +78,24 @@ inline Eigen::Vector4d project(const Eigen::Vector4d& z, const Eigen::Vector4d& 
 }
 }  // namespace
 
-AllocationResult AttitudeAllocator::solve_fast(const AllocationCost& cost, const Eigen::Vector4d& lo,
-                                               const Eigen::Vector4d& hi) const {
+AllocationResult AttitudeAllocator::solve_fast(const AllocationCost& cost, const Start& start,
+                                               const Eigen::Vector4d& lo, const Eigen::Vector4d& hi) const {
   const AttitudeAllocatorParams& p = params_;
   const double tol = p.tolerance;
+  const double exact_fit = p.exact_fit_cost();
   AllocationResult r;
-  Eigen::Vector4d z = project(z_prev_, lo, hi);
+  if (start.cost <= exact_fit) {  // the start is an exact fit already (false for a NaN cost)
+    r.z = start.z;
+    r.iterations = 0;
+    r.solver_code = 2;
+    r.converged = true;
+    r.fell_back = false;
+    r.cost = start.cost;
+    r.mu_applied = start.mu_applied;
+    finish(r, nullptr, lo, hi);
+    return r;
+  }
+  Eigen::Vector4d z = project(start.z, lo, hi);
   Eigen::Vector4d g, g_trial;
   Eigen::Matrix4d h, h_trial, h_gn, h_gn_trial;
   Eigen::Vector3d b, b_trial;  // B(z): the result's mu_applied without another evaluation
@@ -94,6 +106,10 @@ AllocationResult AttitudeAllocator::solve_fast(const AllocationCost& cost, const
   while (iterations < p.max_iterations) {
     if (!std::isfinite(j) || !g.allFinite() || !h.allFinite()) {
       code = AllocationResult::kNonFiniteResult;
+      break;
+    }
+    if (j <= exact_fit) {  // J >= 0 everywhere: a global minimiser to tolerance (header)
+      code = 2;
       break;
     }
     ++iterations;
@@ -223,7 +239,7 @@ AllocationResult AttitudeAllocator::solve_fast(const AllocationCost& cost, const
   r.z = z;
   r.iterations = iterations;
   r.solver_code = code;
-  r.converged = code == 4;
+  r.converged = code == 4 || code == 2;
   r.fell_back = false;
   r.cost = j;
   r.mu_applied = b;

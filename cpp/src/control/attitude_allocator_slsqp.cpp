@@ -1,8 +1,9 @@
 // SLSQP path of the attitude allocator: NLopt's LD_SLSQP (Kraft's SQP with BFGS
 // updates of the Lagrangian Hessian, the method of thesis section 5.2) on the call's
-// box, analytic gradient, warm start at z_prev, and the fallback on every failure.
+// box, analytic gradient, warm start (attitude_allocator.hpp), the exact-fit stop as
+// NLopt's stopval, and the fallback on every failure.
 //
-// Variables. SLSQP works on y = S (z - z_prev), S_i = sqrt(max(G_ii(z_prev), 1e-2)) with
+// Variables. SLSQP works on y = S (z - z0), S_i = sqrt(max(G_ii(z0), 1e-2)) with z0 the start and
 // G the Gauss-Newton Hessian of J: centred at the warm start (a restart: at its start)
 // and scaled so that the curvature is about 1 in every coordinate. Both matter for the
 // precision SLSQP can reach (measured over 20000 random calls with 10 ms boxes): on raw
@@ -46,9 +47,10 @@
 namespace quadrobust {
 
 struct SlsqpWorkspace {
-  explicit SlsqpWorkspace(const AttitudeAllocatorParams& /*params*/)
+  explicit SlsqpWorkspace(const AttitudeAllocatorParams& params)
       : opt(nlopt::LD_SLSQP, 4), lower(4), upper(4), x(4), xtol(4) {
     opt.set_min_objective(&SlsqpWorkspace::objective, this);
+    opt.set_stopval(params.exact_fit_cost());  // the exact-fit stop (NLopt code 2)
   }
   SlsqpWorkspace(const SlsqpWorkspace&) = delete;
   SlsqpWorkspace& operator=(const SlsqpWorkspace&) = delete;
@@ -73,7 +75,7 @@ struct SlsqpWorkspace {
 
   nlopt::opt opt;
   AllocationCost cost;
-  Eigen::Vector4d center = Eigen::Vector4d::Zero();  // z_prev (first run) or the restart point
+  Eigen::Vector4d center = Eigen::Vector4d::Zero();  // the start (first run) or the restart point
   Eigen::Vector4d scale = Eigen::Vector4d::Ones();   // S
   std::vector<double> lower, upper, x, xtol;  // sized once: NLopt copies them, they never grow
   int evaluations = 0;
@@ -105,12 +107,12 @@ double first_order_error(const AllocationCost& cost, const Eigen::Vector4d& z, c
 }
 }  // namespace
 
-AllocationResult AttitudeAllocator::solve_slsqp(const AllocationCost& cost, const Eigen::Vector4d& lo,
-                                                const Eigen::Vector4d& hi) {
+AllocationResult AttitudeAllocator::solve_slsqp(const AllocationCost& cost, const Eigen::Vector4d& start,
+                                                const Eigen::Vector4d& lo, const Eigen::Vector4d& hi) {
   SlsqpWorkspace& ws = *slsqp_;
   ws.cost = cost;
   ws.evaluations = 0;
-  Eigen::Vector4d z = z_prev_;  // inside [lo, hi] by construction of the box
+  Eigen::Vector4d z = start;  // inside [lo, hi] (start_point)
   int code = static_cast<int>(nlopt::FAILURE);
   double value = 0.0;
   bool converged = false;

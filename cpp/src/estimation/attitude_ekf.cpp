@@ -47,13 +47,13 @@ struct Propagation {
   Eigen::Matrix3d t0;  ///< T at the start point (maps the gyro noise into the angles)
 };
 
-Propagation propagate_linearised(const Eigen::Matrix<double, 6, 1>& x, const Eigen::Vector3d& gyro,
-                                 double dt) {
+/// e0 = EulerTrig(x.head<3>()) (passed in: the EKF keeps it from its last update).
+Propagation propagate_linearised(const Eigen::Matrix<double, 6, 1>& x, const EulerTrig& e0,
+                                 const Eigen::Vector3d& gyro, double dt) {
   const Eigen::Vector3d u = gyro - x.tail<3>();
   const Eigen::Vector3d euler = x.head<3>();
-  const EulerTrig e0(euler);
-  const Eigen::Vector3d mid = euler + 0.5 * dt * e0.euler_rates(u);
-  const EulerTrig em(mid);
+  const Eigen::Vector3d half_step = 0.5 * dt * e0.euler_rates(u);
+  const EulerTrig em = e0.shifted(euler, half_step);  // |half_step| ~ omega dt / 2: milliradians
   Propagation out;
   out.x = x;
   out.x.head<3>() = euler + dt * em.euler_rates(u);
@@ -155,15 +155,23 @@ void AttitudeEkf::reset(const Eigen::Vector3d& euler, const Eigen::Vector3d& gyr
   }
 }
 
+const EulerTrig& AttitudeEkf::euler_trig() const {
+  if (x_.head<3>() != trig_euler_) {
+    trig_euler_ = x_.head<3>();
+    trig_ = EulerTrig(trig_euler_);
+  }
+  return trig_;
+}
+
 void AttitudeEkf::wrap_yaw_state() { x_(2) = wrap_angle(x_(2)); }
 
 AttitudeEkf::Vector6 AttitudeEkf::propagate(const Vector6& x, const Eigen::Vector3d& gyro, double dt) {
-  return propagate_linearised(x, gyro, dt).x;
+  return propagate_linearised(x, EulerTrig(x.head<3>()), gyro, dt).x;
 }
 
 AttitudeEkf::Matrix6 AttitudeEkf::propagation_jacobian(const Vector6& x, const Eigen::Vector3d& gyro,
                                                        double dt) {
-  return propagate_linearised(x, gyro, dt).f;
+  return propagate_linearised(x, EulerTrig(x.head<3>()), gyro, dt).f;
 }
 
 Eigen::Vector3d AttitudeEkf::accelerometer_model(const Vector6& x, double gravity,
@@ -188,7 +196,7 @@ Eigen::Matrix<double, 3, 6> AttitudeEkf::accelerometer_jacobian(const Vector6& x
 
 void AttitudeEkf::predict(const Eigen::Vector3d& gyro, double dt) {
   if (!(dt > 0.0) || !std::isfinite(dt)) throw_invalid_field("AttitudeEkf.predict", "dt", dt, "be finite and > 0");
-  const Propagation step = propagate_linearised(x_, gyro, dt);
+  const Propagation step = propagate_linearised(x_, euler_trig(), gyro, dt);
   const Matrix6& f = step.f;
   const Eigen::Matrix3d& t = step.t0;
   x_ = step.x;

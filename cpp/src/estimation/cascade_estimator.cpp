@@ -51,14 +51,14 @@ void CascadeEstimator::reset(const Eigen::Vector3d& position, const Eigen::Vecto
   aiding_velocity_ = velocity;
   aiding_acceleration_.setZero();
   estimate_.euler = ekf_.euler();
-  const EulerTrig trig(estimate_.euler);
+  const EulerTrig& trig = ekf_.euler_trig();
   estimate_.thrust_axis = trig.body_z();
   updates_ = 0;
 }
 
 void CascadeEstimator::fill_attitude(const Eigen::Vector3d& accel) {
   estimate_.euler = ekf_.euler();
-  const EulerTrig trig(estimate_.euler);
+  const EulerTrig& trig = ekf_.euler_trig();
   estimate_.body_rates = rate_kf_.rate();
   estimate_.euler_rates = trig.euler_rates(rate_kf_.rate());
   estimate_.euler_accelerations = trig.euler_accelerations(rate_kf_.rate(), rate_kf_.acceleration());
@@ -104,7 +104,7 @@ const StateEstimate& CascadeEstimator::update(const ImuMeasurement& imu,
     // (the rotation of the last estimate, unless the EKF moved since)
     if (ekf_.euler() != rotation_euler_) {
       rotation_euler_ = ekf_.euler();
-      rotation_ = EulerTrig(rotation_euler_).rotation();
+      rotation_ = ekf_.euler_trig().rotation();
     }
     const Eigen::Vector3d gravity_part = imu.accel - rotation_.transpose() * aiding_acceleration_;
     cascade_step(imu.gyro, imu.accel, gravity_part, dt_, params_.ekf.use_magnetometer, imu.yaw, imu.mag);

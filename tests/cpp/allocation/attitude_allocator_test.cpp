@@ -216,37 +216,77 @@ TEST(AllocationModel, JacobianGradientAndHessianMatchFiniteDifferences) {
 TEST(AttitudeAllocator, EqualsTheClosedFormWhenNoBoundIsActive) {
   // psi fixed by the yaw term (w > 0, psi_ref reachable), command reachable: the
   // minimiser is the closed form of eq 6.12-6.14 with psi = psi_ref, and J = 0 there.
+  // The optimisers run from both starts: from z_prev they have to find it by iterating;
+  // from the closed-form start they certify it (the exact-fit stop, next test).
   const double dt = 0.01;
-  std::mt19937 rng(11);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (AllocationMethod m : kMethods) {
-    const AttitudeAllocatorParams p = params_for(m);
-    AttitudeAllocator a(p, dt);
-    double worst_z = 0.0, worst_mu = 0.0;
-    int active = 0, converged = 0;
-    const int n = 500;
-    for (int k = 0; k < n; ++k) {
-      const Eigen::Vector3d mu(3 * u(rng), 3 * u(rng), 3 * u(rng));  // tilt < 25 deg, U1 < 17 N
-      const double psi_ref = 3.0 * u(rng);
-      const Eigen::Vector4d star = closed_form(mu, psi_ref, p.nominal_mass, p.gravity);
-      // Warm start near the solution, inside 40 % of the rate box: no bound can be active.
-      Eigen::Vector4d z0 = star;
-      for (int i = 0; i < 4; ++i) z0(i) += 0.4 * p.rate_limit(i) * dt * u(rng);
-      a.reset(z0);
-      const AllocationResult r = a.allocate(mu, psi_ref);
-      worst_z = std::max(worst_z, (r.z - star).cwiseAbs().maxCoeff());
-      worst_mu = std::max(worst_mu, (r.mu_applied - mu).cwiseAbs().maxCoeff());
-      active += r.bound_active;
-      converged += r.converged;
-      EXPECT_FALSE(r.fell_back);
-      EXPECT_LT(r.cost, 1e-16);
+    for (AllocationStart start : {AllocationStart::previous, AllocationStart::previous_or_closed_form}) {
+      if (m == AllocationMethod::analytical && start == AllocationStart::previous) continue;  // no start
+      const char* start_name = start == AllocationStart::previous ? "start previous" : "start closed form";
+      std::mt19937 rng(11);
+      std::uniform_real_distribution<double> u(-1.0, 1.0);
+      AttitudeAllocatorParams p = params_for(m);
+      p.warm_start = start;
+      AttitudeAllocator a(p, dt);
+      double worst_z = 0.0, worst_mu = 0.0;
+      int active = 0, converged = 0;
+      long iterations = 0;
+      const int n = 500;
+      for (int k = 0; k < n; ++k) {
+        const Eigen::Vector3d mu(3 * u(rng), 3 * u(rng), 3 * u(rng));  // tilt < 25 deg, U1 < 17 N
+        const double psi_ref = 3.0 * u(rng);
+        const Eigen::Vector4d star = closed_form(mu, psi_ref, p.nominal_mass, p.gravity);
+        // Warm start near the solution, inside 40 % of the rate box: no bound can be active.
+        Eigen::Vector4d z0 = star;
+        for (int i = 0; i < 4; ++i) z0(i) += 0.4 * p.rate_limit(i) * dt * u(rng);
+        a.reset(z0);
+        const AllocationResult r = a.allocate(mu, psi_ref);
+        worst_z = std::max(worst_z, (r.z - star).cwiseAbs().maxCoeff());
+        worst_mu = std::max(worst_mu, (r.mu_applied - mu).cwiseAbs().maxCoeff());
+        active += r.bound_active;
+        converged += r.converged;
+        iterations += r.iterations;
+        EXPECT_FALSE(r.fell_back);
+        EXPECT_LT(r.cost, 1e-16);
+      }
+      std::cout << "[ figures  ] " << name(m) << ", " << start_name << ": max |z - closed form| " << worst_z
+                << ", max |B(z) - mu| " << worst_mu << ", mean iterations "
+                << static_cast<double>(iterations) / n << " over " << n << " commands\n";
+      EXPECT_LT(worst_z, 1e-9) << name(m) << ", " << start_name;
+      EXPECT_LT(worst_mu, 1e-9) << name(m) << ", " << start_name;
+      EXPECT_EQ(active, 0) << name(m);
+      EXPECT_EQ(converged, n) << name(m);
+      if (start == AllocationStart::previous) {
+        EXPECT_GE(iterations, 2 * n) << name(m);  // it did iterate
+      }
     }
-    std::cout << "[ figures  ] " << name(m) << ": max |z - closed form| " << worst_z << ", max |B(z) - mu| "
-              << worst_mu << " over " << n << " commands\n";
-    EXPECT_LT(worst_z, 1e-9) << name(m);
-    EXPECT_LT(worst_mu, 1e-9) << name(m);
-    EXPECT_EQ(active, 0) << name(m);
-    EXPECT_EQ(converged, n) << name(m);
+  }
+}
+
+TEST(AttitudeAllocator, ExactFitStopCertifiesAReachableCommand) {
+  // J >= 0, so J(z) <= 1/2 (tolerance / m_n)^2 makes z a global minimiser to tolerance.
+  // From the closed-form start that holds at once for a reachable command: fast returns
+  // it with 0 iterations, SLSQP after NLopt's first evaluation (stopval, code 2).
+  const Eigen::Vector3d mu(1.2, -0.7, 0.4);
+  const double psi_ref = 0.3;
+  for (AllocationMethod m : {AllocationMethod::slsqp, AllocationMethod::fast}) {
+    AttitudeAllocatorParams p = params_for(m);
+    AttitudeAllocator a(p, 0.01);
+    const Eigen::Vector4d star = closed_form(mu, psi_ref, p.nominal_mass, p.gravity);
+    a.reset(star + Eigen::Vector4d(0.01, -0.01, 0.005, 0.5));  // near, but not at, the optimum
+    const AllocationResult r = a.allocate(mu, psi_ref);
+    EXPECT_EQ(r.solver_code, 2) << name(m);
+    EXPECT_TRUE(r.converged);
+    EXPECT_EQ(r.iterations, m == AllocationMethod::fast ? 0 : 1) << name(m);
+    EXPECT_LE(r.cost, p.exact_fit_cost());
+    EXPECT_LT((r.z - star).cwiseAbs().maxCoeff(), 1e-12) << name(m);
+    // A command out of reach (tilt beyond 30 deg) has no exact fit: the optimiser iterates.
+    a.reset(star);
+    const AllocationResult far = a.allocate({9.0, 0.0, 0.0}, psi_ref);
+    EXPECT_NE(far.solver_code, 2) << name(m);
+    EXPECT_GT(far.cost, p.exact_fit_cost());
+    EXPECT_GE(far.iterations, 1);
+    EXPECT_TRUE(far.bound_active);
   }
 }
 
@@ -365,8 +405,12 @@ TEST(AttitudeAllocator, YawDriftsWithoutTheYawTerm) {
   // The thesis's cost (w = 0) leaves yaw free: for any psi the closed form finds phi,
   // theta with B = mu. (1) Non-uniqueness: J = 0 at every psi. (2) Drift: a feasible
   // horizontal command rotating at 0.5 rad/s (3 m/s^2, 17 deg of tilt) for 20 s is
-  // followed exactly by both optimisers, but with w = 0 yaw wanders off psi_ref = 0
-  // (each step's minimum-norm correction turns yaw with the command); with w = 50 it stays.
+  // followed exactly by both optimisers, but with w = 0 yaw wanders off psi_ref = 0:
+  // from the thesis's warm start z_prev by radians (each step's minimum-norm correction
+  // turns yaw with the command); from the closed-form start (psi = psi_ref, an exact fit
+  // whenever the command is reachable, so the start itself brings yaw back) still by
+  // ~0.1 rad while the rate bounds act in the first second's tilt-up, where turning yaw
+  // costs nothing. With w = 50 it stays at psi_ref from either start.
   const AttitudeAllocatorParams p;
   AllocationCost thesis;
   thesis.mu = Eigen::Vector3d(3.0, -1.0, 0.5);
@@ -375,25 +419,33 @@ TEST(AttitudeAllocator, YawDriftsWithoutTheYawTerm) {
     EXPECT_LT(thesis.evaluate(closed_form(thesis.mu, psi, p.nominal_mass, p.gravity)), 1e-25) << psi;
   }
   for (AllocationMethod m : {AllocationMethod::slsqp, AllocationMethod::fast}) {
-    for (double w : {0.0, 50.0}) {
-      AttitudeAllocatorParams q = params_for(m);
-      q.yaw_weight = w;
-      AttitudeAllocator a(q, 0.001);
-      double max_psi = 0.0, max_residual = 0.0;
-      for (int k = 0; k < 20000; ++k) {
-        const double t = 0.001 * k;
-        const Eigen::Vector3d mu(3.0 * std::cos(0.5 * t), 3.0 * std::sin(0.5 * t), 0.0);
-        const AllocationResult r = a.allocate(mu, 0.0);
-        max_psi = std::max(max_psi, std::abs(r.z(2)));
-        if (t > 1.0) max_residual = std::max(max_residual, (r.mu_applied - mu).norm());
-      }
-      std::cout << "[ figures  ] " << name(m) << ", w = " << w << ": max |psi - psi_ref| " << max_psi
-                << " rad, max |B - mu| after 1 s " << max_residual << " m/s^2\n";
-      EXPECT_LT(max_residual, 1e-6);  // the command is followed either way ...
-      if (w == 0.0) {
-        EXPECT_GT(max_psi, 1.0);  // ... but yaw drifts by radians
-      } else {
-        EXPECT_LT(max_psi, 2e-3);  // ... or stays within the initial transient
+    for (AllocationStart start : {AllocationStart::previous, AllocationStart::previous_or_closed_form}) {
+      const char* start_name = start == AllocationStart::previous ? "start previous" : "start closed form";
+      for (double w : {0.0, 50.0}) {
+        AttitudeAllocatorParams q = params_for(m);
+        q.yaw_weight = w;
+        q.warm_start = start;
+        AttitudeAllocator a(q, 0.001);
+        double max_psi = 0.0, final_psi = 0.0, max_residual = 0.0;
+        for (int k = 0; k < 20000; ++k) {
+          const double t = 0.001 * k;
+          const Eigen::Vector3d mu(3.0 * std::cos(0.5 * t), 3.0 * std::sin(0.5 * t), 0.0);
+          const AllocationResult r = a.allocate(mu, 0.0);
+          max_psi = std::max(max_psi, std::abs(r.z(2)));
+          final_psi = r.z(2);
+          if (t > 1.0) max_residual = std::max(max_residual, (r.mu_applied - mu).norm());
+        }
+        std::cout << "[ figures  ] " << name(m) << ", " << start_name << ", w = " << w
+                  << ": max |psi - psi_ref| " << max_psi << " rad (at 20 s " << final_psi
+                  << "), max |B - mu| after 1 s " << max_residual << " m/s^2\n";
+        EXPECT_LT(max_residual, 1e-6) << start_name;  // the command is followed either way ...
+        if (w == 0.0 && start == AllocationStart::previous) {
+          EXPECT_GT(max_psi, 1.0);  // ... but yaw drifts by radians
+        } else if (w == 0.0) {
+          EXPECT_GT(max_psi, 0.05);  // ... or by a tenth of a radian under the bounds
+        } else {
+          EXPECT_LT(max_psi, 2e-3) << start_name;  // ... or stays within the initial transient
+        }
       }
     }
   }

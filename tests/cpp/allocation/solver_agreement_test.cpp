@@ -24,9 +24,10 @@ namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
 
-AttitudeAllocatorParams params_for(AllocationMethod m) {
+AttitudeAllocatorParams params_for(AllocationMethod m, AllocationStart start = AllocationStart::previous_or_closed_form) {
   AttitudeAllocatorParams p;
   p.method = m;
+  p.warm_start = start;
   return p;
 }
 
@@ -38,10 +39,12 @@ double first_order_error(const AllocationCost& c, const Eigen::Vector4d& z, cons
   return (z - (z - g).cwiseMax(lo).cwiseMin(hi)).cwiseAbs().maxCoeff();
 }
 
-TEST(SolverAgreement, SlsqpAndFastAgreeOverRandomCommands) {
+/// Both solvers from the same warm start (start_kind) over the random calls of the header.
+void check_random_commands(AllocationStart start_kind, const char* start_name) {
   const double dt = 0.01;
-  const AttitudeAllocatorParams ps = params_for(AllocationMethod::slsqp);
-  AttitudeAllocator slsqp(ps, dt), fast(params_for(AllocationMethod::fast), dt), start(params_for(AllocationMethod::fast), 1.0);
+  const AttitudeAllocatorParams ps = params_for(AllocationMethod::slsqp, start_kind);
+  AttitudeAllocator slsqp(ps, dt), fast(params_for(AllocationMethod::fast, start_kind), dt),
+      start(params_for(AllocationMethod::fast), 1.0);
   std::mt19937 rng(2024);
   std::normal_distribution<double> normal(0.0, 1.0);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
@@ -103,7 +106,8 @@ TEST(SolverAgreement, SlsqpAndFastAgreeOverRandomCommands) {
       }
     }
   }
-  std::cout << "[ figures  ] " << n << " random calls (dt = 10 ms): both converged " << both_converged
+  std::cout << "[ figures  ] " << start_name << ", " << n << " random calls (dt = 10 ms): both converged "
+            << both_converged
             << " (slsqp alone not converged " << slsqp_only_failed << ", fast alone " << fast_only_failed
             << "); compared " << compared << " (" << with_bound << " with an active bound, " << interior
             << " interior): max |z_slsqp - z_fast| = " << max_diff << " (interior " << max_diff_interior
@@ -120,6 +124,14 @@ TEST(SolverAgreement, SlsqpAndFastAgreeOverRandomCommands) {
   // without moving; see attitude_allocator_slsqp.cpp); the projected Newton method does not.
   EXPECT_LT(slsqp_only_failed, n / 100);
   EXPECT_LT(fast_only_failed, n / 2000);
+}
+
+TEST(SolverAgreement, SlsqpAndFastAgreeOverRandomCommandsFromThePreviousSolution) {
+  check_random_commands(AllocationStart::previous, "start previous");
+}
+
+TEST(SolverAgreement, SlsqpAndFastAgreeOverRandomCommandsFromTheBetterOfPreviousAndClosedForm) {
+  check_random_commands(AllocationStart::previous_or_closed_form, "start closed form");
 }
 
 TEST(SolverAgreement, WarmStartedSequencesStayTogether) {

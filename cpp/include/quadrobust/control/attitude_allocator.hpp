@@ -48,10 +48,10 @@
 //    is "the bounded analytical solution"; it is also every method's fallback. (The
 //    formulas are PositionController::allocate's; that function is not called because
 //    its limits are one symmetric max_tilt and a fixed yaw, not this per-call box.)
-//  - slsqp: NLopt's LD_SLSQP with the analytic gradient, warm started at z_prev, the
+//  - slsqp: NLopt's LD_SLSQP with the analytic gradient, warm started (below), the
 //    bounds set per call to the box. One nlopt::opt is created in the constructor
 //    and reused (NLopt mallocs its own work arrays inside each optimize()). SLSQP runs
-//    on centred, diagonally scaled variables y = S (z - z_prev) and its result must pass
+//    on centred, diagonally scaled variables y = S (z - z_start) and its result must pass
 //    a first-order check, with up to two re-centred restarts (details and measurements
 //    in attitude_allocator_slsqp.cpp; NLopt reports XTOL_REACHED also when it stalls).
 //    Every failure (NLopt exceptions incl. roundoff_limited and forced_stop, any
@@ -63,20 +63,42 @@
 //    epsilon-active set on the box, the Newton system on the free variables solved by
 //    a written-out 4x4 L D L^T factorisation, Gauss-Newton with a Levenberg-Marquardt
 //    shift when the Hessian is not positive definite (large residuals), Armijo search
-//    along the projection arc (details in attitude_allocator_fast.cpp). Warm started at
-//    z_prev. Allocates nothing.
+//    along the projection arc (details in attitude_allocator_fast.cpp). Warm started
+//    (below). Allocates nothing.
 // Both optimisers stop when a full step changes no component of z by more than
 // `tolerance` (rad, N); Newton converges quadratically near the solution, so the
 // error then is far below tolerance. max_iterations limits Newton iterations (fast)
 // or objective evaluations (slsqp); reaching it keeps the (feasible) iterate with
 // converged = false.
 //
+// Warm start (warm_start). 'previous': z_prev, the thesis's warm start. Default
+// 'previous_or_closed_form': whichever of z_prev and the bounded analytical solution
+// has the lower J (both lie in the box; ties keep z_prev). Whenever the command is
+// reachable with psi = psi_ref (no bound active, mu_Z + g above the floor: 96 % of the
+// helix_af closed loop's steps over 20 s, all but the first seconds' transient) the
+// closed form is the exact minimiser, so the optimisers start on the solution.
+// Exact-fit stop. J >= 0 everywhere, so a point with J <= exact_fit_cost() =
+// 1/2 (tolerance / m_n)^2 is a global minimiser up to that cost. Near a zero-residual
+// minimiser J ~ 1/2 dz' G dz with G the Gauss-Newton Hessian, so |dz| <= tolerance
+// sqrt((1/m_n^2) / lambda_min(G)): 1/m_n^2 = 0.76 is the U1 curvature, and over the
+// default envelope (tilt <= 30 deg, 1 N <= U1 <= 36 N, w = 50) the smallest eigenvalue
+// sampled at 20000 points was 0.60 (at U1 = 1 N, 30 deg of roll), so |dz| <= 1.13
+// tolerance, as tight as the step test. The fast solver checks it before each iteration (solver_code 2, 0 iterations
+// when the start already fits); SLSQP through NLopt's stopval (NLOPT_STOPVAL_REACHED = 2,
+// after one evaluation). With 'previous' the stop only ends the iterations earlier.
+// Why the default changes the thesis's method: in closed loop the optimisers then cost
+// one certificate per step instead of 2-3 Newton iterations or 5-6 SLSQP evaluations
+// (bench_allocation, bench_closed_loop), they iterate only when a bound acts, and the
+// better start also cut SLSQP's unconverged calls from 0.6 % to 0.08 % and the
+// two-local-minima cases from 25 to 1 of 20000 (solver_agreement_test).
+//
 // Measured (tests/cpp/allocation): over 20000 random calls with 10 ms boxes (89 % with
-// an active bound) the two optimisers agree to 1e-7 (interior optima 2.5e-11) wherever
-// both converge; SLSQP misses its first-order check in 0.6 % of calls, the fast solver
-// in none. J is not convex: for commands far out of reach two faces of the box can
-// both hold a local minimum (0.13 % of those calls; the two solvers then may pick
-// different ones). Warm-started 1 ms sequences along the helix agree at every step.
+// an active bound) the two optimisers agree to 2e-7 (interior optima 1.3e-10) wherever
+// both converge, from either start; from z_prev SLSQP misses its first-order check in
+// 0.6 % of calls (0.08 % from the better start), the fast solver in none. J is not
+// convex: for commands far out of reach two faces of the box can both hold a local
+// minimum (0.13 % of calls from z_prev; the two solvers then may pick different ones).
+// Warm-started 1 ms sequences along the helix agree at every step.
 // Cost per call: see cpp/bench/bench_allocation.cpp.
 //
 // Non-finite input (a NaN or infinite mu or yaw_reference). Decision: never throw
@@ -117,8 +139,16 @@ namespace quadrobust {
 
 enum class AllocationMethod { analytical, slsqp, fast };
 
+/// Where the optimisers (slsqp, fast) start each call.
+enum class AllocationStart {
+  previous,                 ///< z_prev, the previous call's solution (the thesis's warm start)
+  previous_or_closed_form,  ///< whichever of z_prev and the bounded analytical solution has the lower J
+};
+
 struct AttitudeAllocatorParams {
   AllocationMethod method = AllocationMethod::slsqp;
+  /// Start of slsqp and fast (header comment "Warm start"); analytical ignores it.
+  AllocationStart warm_start = AllocationStart::previous_or_closed_form;
   /// z_min = [phi, theta, psi, U1] [rad, rad, rad, N]: finite; |phi|, |theta| <= pi/2, U1 >= 0.
   Eigen::Vector4d lower{-0.5235987755982988, -0.5235987755982988, -3.141592653589793, 0.0};
   /// z_max [rad, rad, rad, N]: finite, >= lower; |phi|, |theta| <= pi/2.
@@ -136,6 +166,10 @@ struct AttitudeAllocatorParams {
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const;
+
+  /// J below which z is accepted as an exact fit: 1/2 (tolerance / nominal_mass)^2
+  /// [m^2/s^4] (header comment "Exact-fit stop").
+  double exact_fit_cost() const { return 0.5 * (tolerance / nominal_mass) * (tolerance / nominal_mass); }
 };
 
 /// Outcome of one allocation.
@@ -236,9 +270,17 @@ class AttitudeAllocator {
   AllocationCost make_cost(const Eigen::Vector3d& mu, double yaw_reference) const;
   AllocationResult bounded_analytical(const AllocationCost& cost, const Eigen::Vector4d& lo,
                                       const Eigen::Vector4d& hi) const;
-  AllocationResult solve_slsqp(const AllocationCost& cost, const Eigen::Vector4d& lo,
-                               const Eigen::Vector4d& hi);
-  AllocationResult solve_fast(const AllocationCost& cost, const Eigen::Vector4d& lo,
+  /// An optimiser's first iterate with what is known about it already.
+  struct Start {
+    Eigen::Vector4d z;
+    double cost;                 ///< J(z), NaN when not computed
+    Eigen::Vector3d mu_applied;  ///< B(z) when cost is computed
+  };
+  /// The optimisers' start in [lo, hi] (params_.warm_start).
+  Start start_point(const AllocationCost& cost, const Eigen::Vector4d& lo, const Eigen::Vector4d& hi) const;
+  AllocationResult solve_slsqp(const AllocationCost& cost, const Eigen::Vector4d& start,
+                               const Eigen::Vector4d& lo, const Eigen::Vector4d& hi);
+  AllocationResult solve_fast(const AllocationCost& cost, const Start& start, const Eigen::Vector4d& lo,
                               const Eigen::Vector4d& hi) const;
   /// Fills cost and mu_applied from z (unless cost is null: already set) and bound_active.
   void finish(AllocationResult& r, const AllocationCost* cost, const Eigen::Vector4d& lo,

@@ -93,6 +93,7 @@
 #include <cstdint>
 
 #include "quadrobust/common/eigen_types.hpp"
+#include "quadrobust/model/rotations.hpp"
 
 namespace quadrobust {
 
@@ -171,6 +172,10 @@ class AttitudeEkf {
   const AttitudeEkfParams& params() const { return params_; }
   const Vector6& state() const { return x_; }
   Eigen::Vector3d euler() const { return x_.head<3>(); }
+  /// Sines and cosines of euler(), recomputed only when the angles have changed since
+  /// the last call: the next predict() starts from them, so a user of the estimate (the
+  /// cascade's rotation and Euler-rate maps) and the prediction share one evaluation.
+  const EulerTrig& euler_trig() const;
   Eigen::Vector3d gyro_bias() const { return x_.tail<3>(); }
   const Matrix6& covariance() const { return p_; }
   Vector6 covariance_diagonal() const { return p_.diagonal(); }
@@ -208,6 +213,10 @@ class AttitudeEkf {
   AttitudeEkfParams params_;
   Vector6 x_ = Vector6::Zero();
   Matrix6 p_ = Matrix6::Identity();
+  // Cache of euler_trig() (a pure function of x_; mutable so that the const accessor can
+  // fill it). NaN angles never compare equal, so a NaN state is recomputed every time.
+  mutable EulerTrig trig_{Eigen::Vector3d::Zero()};
+  mutable Eigen::Vector3d trig_euler_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d last_gyro_ = Eigen::Vector3d::Zero();
   double last_dt_ = 0.0;
   Eigen::Vector3d accel_filtered_ = Eigen::Vector3d::Zero();

@@ -9,6 +9,7 @@
 #include <string>
 #include <utility>
 
+#include "quadrobust/common/angles.hpp"
 #include "quadrobust/common/fast_sincos.hpp"
 #include "quadrobust/common/validation.hpp"
 
@@ -17,7 +18,6 @@ namespace quadrobust {
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kHalfPi = 0.5 * kPi;
-constexpr double kTwoPi = 2.0 * kPi;
 constexpr const char* kNames[4] = {"phi", "theta", "psi", "U1"};
 
 /// clamp that keeps NaN as NaN (std::clamp does too, but say it).
@@ -220,7 +220,7 @@ AllocationCost AttitudeAllocator::make_cost(const Eigen::Vector3d& mu, double ya
   AllocationCost c;
   c.mu = mu;
   // Nearest representative of the reference to the previous yaw (NaN stays NaN).
-  c.yaw_reference = z_prev_(2) + std::remainder(yaw_reference - z_prev_(2), kTwoPi);
+  c.yaw_reference = z_prev_(2) + wrap_angle(yaw_reference - z_prev_(2));
   c.yaw_weight = params_.yaw_weight;
   c.nominal_mass = params_.nominal_mass;
   c.gravity = params_.gravity;

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include "quadrobust/common/fast_sincos.hpp"
 #include "quadrobust/common/validation.hpp"
-#include "quadrobust/model/rotations.hpp"
 
 namespace quadrobust {
 
@@ -51,6 +51,8 @@ PositionController::PositionController(const PositionControllerParams& params, d
     : params_(params), dt_(dt) {
   params_.validate();
   require_positive("PositionController", "dt", dt);
+  sin_yaw_ = std::sin(params_.yaw_reference);
+  cos_yaw_ = std::cos(params_.yaw_reference);
 }
 
 PositionControlOutput PositionController::allocate(const Eigen::Vector3d& mu) const {
@@ -58,7 +60,7 @@ PositionControlOutput PositionController::allocate(const Eigen::Vector3d& mu) co
   PositionControlOutput out;
   out.mu_requested = mu;
 
-  const double sp = std::sin(p.yaw_reference), cp = std::cos(p.yaw_reference);
+  const double sp = sin_yaw_, cp = cos_yaw_;
   const double mu_z_g = mu.z() + p.gravity;
   // NaN is not floored: a non-finite request propagates to the output, where the
   // simulator's divergence check reports it, instead of being masked as a finite command.
@@ -95,8 +97,12 @@ PositionControlOutput PositionController::allocate(const Eigen::Vector3d& mu) co
 
   out.thrust = thrust;
   out.attitude_reference = Eigen::Vector3d(phi, theta, p.yaw_reference);
-  const EulerTrig trig(out.attitude_reference);
-  out.mu_applied = trig.body_z() * (thrust / p.nominal_mass);
+  // B(z) = R e_z U1 / m_n (EulerTrig::body_z() with the yaw trigonometry from above).
+  double sf, cf, st, ct;
+  fast_sincos(phi, sf, cf);
+  fast_sincos(theta, st, ct);
+  out.mu_applied = Eigen::Vector3d(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf) *
+                   (thrust / p.nominal_mass);
   out.mu_applied.z() -= p.gravity;
   out.saturated = floored || tilted || thrust_limited;
   return out;

@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 
+#include "quadrobust/common/fast_sincos.hpp"
 #include "quadrobust/common/validation.hpp"
 #include "quadrobust/model/rotations.hpp"
 
@@ -70,8 +71,9 @@ Propagation propagate_linearised(const Eigen::Matrix<double, 6, 1>& x, const Eul
 
 /// m_h = Ry(theta) Rx(phi) m_body: the field with roll and pitch removed.
 Eigen::Vector3d level_field(const Eigen::Vector3d& m, double roll, double pitch) {
-  const double cf = std::cos(roll), sf = std::sin(roll);
-  const double ct = std::cos(pitch), st = std::sin(pitch);
+  double sf, cf, st, ct;
+  fast_sincos(roll, sf, cf);
+  fast_sincos(pitch, st, ct);
   const double wz = sf * m.y() + cf * m.z();
   return {ct * m.x() + st * wz, cf * m.y() - sf * m.z(), -st * m.x() + ct * wz};
 }
@@ -115,7 +117,8 @@ double heading_from_magnetometer(const Eigen::Vector3d& mag_body, double roll, d
 
 double magnetic_dip(const Eigen::Vector3d& mag_body, double roll, double pitch) {
   const Eigen::Vector3d h = level_field(mag_body, roll, pitch);
-  return std::atan2(-h.z(), std::hypot(h.x(), h.y()));
+  // sqrt instead of std::hypot: field components in gauss cannot overflow the squares.
+  return std::atan2(-h.z(), std::sqrt(h.x() * h.x() + h.y() * h.y()));
 }
 
 AttitudeEkf::AttitudeEkf(const AttitudeEkfParams& params) : params_(params) {
@@ -177,16 +180,18 @@ AttitudeEkf::Matrix6 AttitudeEkf::propagation_jacobian(const Vector6& x, const E
 Eigen::Vector3d AttitudeEkf::accelerometer_model(const Vector6& x, double gravity,
                                                  const Eigen::Vector3d& gyro,
                                                  const Eigen::Vector3d& body_velocity) {
-  const double cf = std::cos(x(0)), sf = std::sin(x(0));
-  const double ct = std::cos(x(1)), st = std::sin(x(1));
+  double sf, cf, st, ct;
+  fast_sincos(x(0), sf, cf);
+  fast_sincos(x(1), st, ct);
   const Eigen::Vector3d u = gyro - x.tail<3>();
   return gravity * Eigen::Vector3d(-st, sf * ct, cf * ct) + u.cross(body_velocity);
 }
 
 Eigen::Matrix<double, 3, 6> AttitudeEkf::accelerometer_jacobian(const Vector6& x, double gravity,
                                                                 const Eigen::Vector3d& body_velocity) {
-  const double cf = std::cos(x(0)), sf = std::sin(x(0));
-  const double ct = std::cos(x(1)), st = std::sin(x(1));
+  double sf, cf, st, ct;
+  fast_sincos(x(0), sf, cf);
+  fast_sincos(x(1), st, ct);
   Eigen::Matrix<double, 3, 6> h = Eigen::Matrix<double, 3, 6>::Zero();
   h.col(0) << 0.0, gravity * cf * ct, -gravity * sf * ct;
   h.col(1) << -gravity * ct, -gravity * sf * st, -gravity * cf * st;
@@ -272,16 +277,18 @@ bool AttitudeEkf::accelerometer_update(const Eigen::Vector3d& specific_force,
   const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
   x_ += k * y;
   wrap_yaw_state();
-  // Joseph form (I - K H) P (I - K H)' + K R K', evaluated as two rank-3 corrections
-  // (P1 = P - K (H P); P1 - (P1 H') K' + R K K') instead of dense 6x6 products.
-  const Matrix6 p1 = p_ - k * pht.transpose();  // H P = (P H')' as P is symmetric
-  Eigen::Matrix<double, 6, 3> p1ht;
+  // Joseph form (I - K H) P (I - K H)' + K R K', evaluated as two rank-3 corrections:
+  // P1 = P - K (H P), then P1 - (P1 H') K' + R K K' = P1 + (R K - P1 H') K' (one
+  // product for the two outer terms) instead of dense 6x6 products.
+  Matrix6 p = p_;
+  p.noalias() -= k * pht.transpose();  // P1; H P = (P H')' as P is symmetric
+  Eigen::Matrix<double, 6, 3> correction = variance * k;
   if (body_velocity.isZero(0.0)) {
-    p1ht.noalias() = p1.leftCols<2>() * h.leftCols<2>().transpose();
+    correction.noalias() -= p.leftCols<2>() * h.leftCols<2>().transpose();
   } else {
-    p1ht.noalias() = p1 * h.transpose();
+    correction.noalias() -= p * h.transpose();
   }
-  Matrix6 p = p1 - p1ht * k.transpose() + variance * (k * k.transpose());
+  p.noalias() += correction * k.transpose();
   p_ = 0.5 * (p + p.transpose());
   ++accel_used_;
   return true;

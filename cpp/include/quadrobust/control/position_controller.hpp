@@ -131,6 +131,7 @@ class PositionController {
   PositionControllerParams params_;
   double dt_;
   Eigen::Vector3d integral_ = Eigen::Vector3d::Zero();
+  double sin_yaw_ = 0.0, cos_yaw_ = 1.0;  // of params_.yaw_reference (fixed), once
 };
 
 }  // namespace quadrobust

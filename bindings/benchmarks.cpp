@@ -18,10 +18,12 @@ void define_benchmarks(py::module_& m) {
         "the command sequence the allocation benchmark uses.");
   m.def(
       "benchmark_allocation",
-      [](const py::object& method, long calls, std::uint64_t seed, int repetitions, double dt) {
+      [](const py::object& method, long calls, std::uint64_t seed, int repetitions, double dt,
+         const py::object& warm_start) {
         AttitudeAllocatorParams params;
-        params.method = py::cast<AllocationMethod>(
-            py::module_::import("quadrobust._core").attr("AllocationMethod")(method));
+        const py::module_ core = py::module_::import("quadrobust._core");
+        params.method = py::cast<AllocationMethod>(core.attr("AllocationMethod")(method));
+        params.warm_start = py::cast<AllocationStart>(core.attr("AllocationStart")(warm_start));
         const RowMatrix<3> mu = helix_allocation_commands(calls, dt, seed);
         AllocationTiming t;
         {
@@ -38,9 +40,10 @@ void define_benchmarks(py::module_& m) {
         return d;
       },
       py::arg("method"), py::arg("calls") = 200000, py::arg("seed") = 1, py::arg("repetitions") = 3,
-      py::arg("dt") = 1e-3,
+      py::arg("dt") = 1e-3, py::arg("warm_start") = "previous_or_closed_form",
       "Time one allocation method ('analytical', 'slsqp', 'fast', default AttitudeAllocatorParams "
-      "otherwise) over helix_allocation_commands(calls) in C++, warm started; yaw reference 3.5 deg. "
+      "otherwise) over helix_allocation_commands(calls) in C++, with the given warm_start "
+      "('previous_or_closed_form' or 'previous'); yaw reference 3.5 deg. "
       "Returns a dict: microseconds_per_call (best repetition), mean_iterations, bound_share, "
       "fallbacks, calls, repetitions.");
 }

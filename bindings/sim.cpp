@@ -63,7 +63,8 @@ void for_each_log_series(F&& f) {
   f("allocation_iterations", &SimulationLog::allocation_iterations,
     "(N,) optimiser iterations (0 with the analytical allocation)");
   f("status", &SimulationLog::status,
-    "(N,) bits: 1 position controller saturated, 2 a rotor clipped, 4 allocation fell back");
+    "(N,) bits: 1 a limit of the allocation acted (closed form: thrust/tilt; optimiser: a magnitude "
+    "or rate bound), 2 a rotor clipped, 4 allocation fell back");
 }
 
 }  // namespace

@@ -3980,7 +3980,7 @@ class SimulationLog:
     @property
     def status(self) -> typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 1]"]:
         """
-        (N,) bits: 1 position controller saturated, 2 a rotor clipped, 4 allocation fell back
+        (N,) bits: 1 a limit of the allocation acted (closed form: thrust/tilt; optimiser: a magnitude or rate bound), 2 a rotor clipped, 4 allocation fell back
         """
     @property
     def steps(self) -> int:
@@ -4056,9 +4056,9 @@ def attitude_coupling(euler_rates: typing.Annotated[numpy.typing.ArrayLike, nump
     """
     Gamma of eq 7.20-7.22 [rad/s^2] from Euler rates [rad/s] and inertias [kg m^2].
     """
-def benchmark_allocation(method: typing.Any, calls: typing.SupportsInt | typing.SupportsIndex = 200000, seed: typing.SupportsInt | typing.SupportsIndex = 1, repetitions: typing.SupportsInt | typing.SupportsIndex = 3, dt: typing.SupportsFloat | typing.SupportsIndex = 0.001) -> dict:
+def benchmark_allocation(method: typing.Any, calls: typing.SupportsInt | typing.SupportsIndex = 200000, seed: typing.SupportsInt | typing.SupportsIndex = 1, repetitions: typing.SupportsInt | typing.SupportsIndex = 3, dt: typing.SupportsFloat | typing.SupportsIndex = 0.001, warm_start: typing.Any = 'previous_or_closed_form') -> dict:
     """
-    Time one allocation method ('analytical', 'slsqp', 'fast', default AttitudeAllocatorParams otherwise) over helix_allocation_commands(calls) in C++, warm started; yaw reference 3.5 deg. Returns a dict: microseconds_per_call (best repetition), mean_iterations, bound_share, fallbacks, calls, repetitions.
+    Time one allocation method ('analytical', 'slsqp', 'fast', default AttitudeAllocatorParams otherwise) over helix_allocation_commands(calls) in C++, with the given warm_start ('previous_or_closed_form' or 'previous'); yaw reference 3.5 deg. Returns a dict: microseconds_per_call (best repetition), mean_iterations, bound_share, fallbacks, calls, repetitions.
     """
 def body_rate_matrix(euler: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 3]"]:
     """

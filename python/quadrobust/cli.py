@@ -133,6 +133,9 @@ def _best_steps_per_second(scenario, repeat: int) -> tuple[int, float]:
     return int(log.steps), best
 
 
+OPTIMISERS = ("slsqp", "fast")  # the allocation methods that have a warm start
+
+
 def _bench(args: argparse.Namespace) -> dict:
     """Every variant in one run of the program, so they share the machine's state."""
     from . import experiments
@@ -143,6 +146,10 @@ def _bench(args: argparse.Namespace) -> dict:
     for method in experiments.ALLOCATION_METHODS:
         cases.append((f"helix_af (ch. 6), {method} allocation",
                       experiments.configure_stack(helix_af, allocation=method)))
+    for method in OPTIMISERS:  # the thesis's warm start at the previous solution alone
+        scenario = experiments.configure_stack(helix_af, allocation=method)
+        scenario.allocation.warm_start = "previous"
+        cases.append((f"helix_af (ch. 6), {method}, start previous", scenario))
     simulator = []
     for label, scenario in cases:
         scenario.duration = args.duration
@@ -150,9 +157,11 @@ def _bench(args: argparse.Namespace) -> dict:
         simulator.append({"case": label, "steps": steps, "best_wall_seconds": best,
                           "steps_per_second": steps / best})
     allocation = []
-    for method in experiments.ALLOCATION_METHODS:
-        timing = qr.benchmark_allocation(method, args.allocations, seed=1)
-        allocation.append({"method": method, **timing})
+    starts = [(m, "previous_or_closed_form") for m in experiments.ALLOCATION_METHODS]
+    starts += [(m, "previous") for m in OPTIMISERS]
+    for method, start in starts:
+        timing = qr.benchmark_allocation(method, args.allocations, seed=1, warm_start=start)
+        allocation.append({"method": method, "warm_start": start, **timing})
     return {"repeat": args.repeat, "simulator": simulator, "allocation": allocation}
 
 
@@ -160,9 +169,10 @@ def _print_bench(r: dict) -> None:
     print(f"quadrobust bench (one thread, best of {r['repeat']}):")
     for row in r["simulator"]:
         print(f"  {row['case']:<40} {row['steps_per_second']:>12,.0f} closed-loop steps/s")
-    print("  attitude allocation on helix commands (warm-started, C++ loop):")
+    print("  attitude allocation on helix commands (C++ loop; start: the optimisers' warm start):")
     for row in r["allocation"]:
-        print(f"  {row['method']:<12} {row['microseconds_per_call']:8.3f} us/call, "
+        start = "-" if row["method"] == "analytical" else row["warm_start"]
+        print(f"  {row['method']:<11} start {start:<24} {row['microseconds_per_call']:8.3f} us/call, "
               f"{row['mean_iterations']:.2f} iterations, {row['fallbacks']} fallbacks")
 
 

@@ -132,9 +132,12 @@ def test_cli_run_json(capsys):
 def test_cli_bench_json(capsys):
     assert main(["bench", "--duration", "2", "--repeat", "1", "--allocations", "2000", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert [row["steps"] for row in r["simulator"]] == [2000] * 4
+    assert [row["steps"] for row in r["simulator"]] == [2000] * 6
     assert all(row["steps_per_second"] > 0 for row in r["simulator"])
-    assert [row["method"] for row in r["allocation"]] == ["analytical", "slsqp", "fast"]
+    assert [(row["method"], row["warm_start"]) for row in r["allocation"]] == [
+        ("analytical", "previous_or_closed_form"), ("slsqp", "previous_or_closed_form"),
+        ("fast", "previous_or_closed_form"), ("slsqp", "previous"), ("fast", "previous")]
+    assert all(row["mean_iterations"] > 0 for row in r["allocation"] if row["warm_start"] == "previous")
     assert all(row["microseconds_per_call"] > 0 and row["calls"] == 2000 for row in r["allocation"])
 
 

@@ -108,28 +108,39 @@ PositionControlOutput PositionController::allocate(const Eigen::Vector3d& mu) co
   return out;
 }
 
-PositionControlOutput PositionController::update(const PositionReference& reference,
-                                                 const Eigen::Vector3d& position,
-                                                 const Eigen::Vector3d& velocity,
-                                                 const Eigen::Vector3d& disturbance_estimate) {
+Eigen::Vector3d PositionController::virtual_control(const PositionReference& reference,
+                                                    const Eigen::Vector3d& position,
+                                                    const Eigen::Vector3d& velocity,
+                                                    const Eigen::Vector3d& disturbance_estimate) const {
   const PositionControllerParams& p = params_;
   const Eigen::Vector3d e = reference.position - position;
   const Eigen::Vector3d e_dot = reference.velocity - velocity;
-  const Eigen::Vector3d mu = reference.acceleration + p.kp.cwiseProduct(e) +
-                             p.kd.cwiseProduct(e_dot) + p.ki.cwiseProduct(integral_) -
-                             disturbance_estimate;
-  PositionControlOutput out = allocate(mu);
+  return reference.acceleration + p.kp.cwiseProduct(e) + p.kd.cwiseProduct(e_dot) +
+         p.ki.cwiseProduct(integral_) - disturbance_estimate;
+}
 
+void PositionController::integrate(const PositionReference& reference, const Eigen::Vector3d& position,
+                                   const Eigen::Vector3d& mu_requested, const Eigen::Vector3d& mu_applied) {
   // Conditional integration (rule in the header).
+  const Eigen::Vector3d e = reference.position - position;
   for (int i = 0; i < 3; ++i) {
-    const double push = p.ki(i) * e(i);  // sign of the change this step makes to mu_i
-    const double tol = 1e-9 * (1.0 + std::abs(mu(i)));
-    const double gap = out.mu_applied(i) - mu(i);
+    const double push = params_.ki(i) * e(i);  // sign of the change this step makes to mu_i
+    const double tol = 1e-9 * (1.0 + std::abs(mu_requested(i)));
+    const double gap = mu_applied(i) - mu_requested(i);
     const bool limited_above = gap < -tol;
     const bool limited_below = gap > tol;
     if ((limited_above && push > 0.0) || (limited_below && push < 0.0)) continue;
     integral_(i) += dt_ * e(i);
   }
+}
+
+PositionControlOutput PositionController::update(const PositionReference& reference,
+                                                 const Eigen::Vector3d& position,
+                                                 const Eigen::Vector3d& velocity,
+                                                 const Eigen::Vector3d& disturbance_estimate) {
+  const Eigen::Vector3d mu = virtual_control(reference, position, velocity, disturbance_estimate);
+  PositionControlOutput out = allocate(mu);
+  integrate(reference, position, mu, out.mu_applied);
   return out;
 }
 

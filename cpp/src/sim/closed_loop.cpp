@@ -128,19 +128,27 @@ SimulationLog simulate(const Scenario& sc) {
     } else if (sc.position_dob.mode == DobMode::oracle) {
       estimate.head<3>() = true_disturbance.head<3>();
     }
-    const PositionControlOutput pos = position_controller.update(ref, est.position, est.velocity,
-                                                                 estimate.head<3>());
     // 6b. reference angles and thrust: the closed form inside the position controller, or
-    // the chapter 5 optimiser on the same mu.
-    Eigen::Vector4d command(pos.attitude_reference.x(), pos.attitude_reference.y(),
-                            pos.attitude_reference.z(), pos.thrust);
+    // the chapter 5 optimiser on the same mu. Either way the position integral's
+    // anti-windup compares mu with what the chosen allocation realises (B(z)).
+    Eigen::Vector4d command;
+    bool position_saturated = false;
     int allocation_iterations = 0;
     bool allocation_fell_back = false;
     if (allocator) {
-      const AllocationResult a = allocator->allocate(pos.mu_requested, sc.position_control.yaw_reference);
+      const Eigen::Vector3d mu =
+          position_controller.virtual_control(ref, est.position, est.velocity, estimate.head<3>());
+      const AllocationResult a = allocator->allocate(mu, sc.position_control.yaw_reference);
+      position_controller.integrate(ref, est.position, mu, a.mu_applied);
       command = a.z;
+      position_saturated = a.bound_active;
       allocation_iterations = a.iterations;
       allocation_fell_back = a.fell_back;
+    } else {
+      const PositionControlOutput pos =
+          position_controller.update(ref, est.position, est.velocity, estimate.head<3>());
+      command << pos.attitude_reference, pos.thrust;
+      position_saturated = pos.saturated;
     }
     const AttitudeReference att_ref = reference_filter.update(command.head<3>());
     // 7-8. attitude loop
@@ -194,7 +202,7 @@ SimulationLog simulate(const Scenario& sc) {
     log.attitude_command.row(k) = command.transpose();
     log.allocation_iterations(k) = allocation_iterations;
     if (allocation_fell_back) ++log.allocation_fallbacks;
-    log.status(k) = (pos.saturated ? kStatusPositionSaturated : 0) |
+    log.status(k) = (position_saturated ? kStatusPositionSaturated : 0) |
                     (mix.saturated() ? kStatusRotorClipped : 0) |
                     (allocation_fell_back ? kStatusAllocationFallback : 0);
     log.steps = k + 1;

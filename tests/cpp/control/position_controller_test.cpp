@@ -211,6 +211,37 @@ TEST(PositionController, ConditionalIntegrationStopsOnlyTheDirectionThatWindsUp)
   EXPECT_NEAR(c.integral().x(), 2 * 0.1 * dt, 1e-15);
 }
 
+TEST(PositionController, UpdateIsVirtualControlAllocateAndIntegrate) {
+  // The split the closed loop uses with the chapter 5 optimiser: the same law, the same
+  // integral, bit for bit, when the closed form realises the command.
+  PositionControllerParams p;
+  const double dt = 0.01;
+  PositionController whole(p, dt), split(p, dt);
+  PositionReference ref;
+  ref.position = {1.0, -2.0, 3.0};
+  ref.velocity = {0.5, 0.0, -0.2};
+  ref.acceleration = {0.0, 0.0, 25.0};  // saturates the thrust: the anti-windup acts
+  for (int k = 0; k < 50; ++k) {
+    const Eigen::Vector3d pos(0.01 * k, -0.02 * k, 0.05 * k), vel(0.1, -0.1, 0.3), dist(0.2, -0.1, 0.05);
+    const PositionControlOutput out = whole.update(ref, pos, vel, dist);
+    const Eigen::Vector3d mu = split.virtual_control(ref, pos, vel, dist);
+    EXPECT_EQ(mu, out.mu_requested);
+    split.integrate(ref, pos, mu, split.allocate(mu).mu_applied);
+    EXPECT_EQ(split.integral(), whole.integral()) << "step " << k;
+  }
+  EXPECT_EQ(whole.integral().z(), 0.0);  // the thrust limit held the z integral
+  // integrate() with another allocator's realised command: a request realised exactly
+  // integrates every axis, one limited from above holds the axis that would wind up.
+  PositionController c(p, dt);
+  const Eigen::Vector3d pos(0.0, 0.0, 0.0), mu(1.0, 1.0, 1.0);
+  c.integrate(ref, pos, mu, mu);
+  EXPECT_EQ(c.integral(), dt * ref.position);
+  c.integrate(ref, pos, mu, Eigen::Vector3d(1.0, 0.5, 1.0));  // y limited from above, e_y < 0
+  EXPECT_EQ(c.integral(), 2.0 * dt * ref.position);            // pulling back proceeds
+  c.integrate(ref, pos, mu, Eigen::Vector3d(0.5, 1.0, 1.0));  // x limited from above, e_x > 0
+  EXPECT_EQ(c.integral().x(), 2.0 * dt * ref.position.x());    // winding up is held
+}
+
 /// Point mass on the nominal model: x'' = mu_applied + D, exact for a held command.
 struct PointMass {
   Eigen::Vector3d x = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();

@@ -119,6 +119,17 @@ class PositionController {
   /// above; pure (no state). mu_applied/saturated describe the limited command.
   PositionControlOutput allocate(const Eigen::Vector3d& mu) const;
 
+  /// The two halves of update() for a loop that realises mu with another allocator
+  /// (the chapter 5 optimiser): update() = virtual_control, allocate, integrate.
+  /// mu of eq 7.9-7.11 [m/s^2] from the current integral; no state change.
+  Eigen::Vector3d virtual_control(const PositionReference& reference, const Eigen::Vector3d& position,
+                                  const Eigen::Vector3d& velocity,
+                                  const Eigen::Vector3d& disturbance_estimate) const;
+  /// Advances the integral by the conditional-integration rule above, for the request
+  /// mu_requested of this step of which mu_applied [m/s^2] was realised.
+  void integrate(const PositionReference& reference, const Eigen::Vector3d& position,
+                 const Eigen::Vector3d& mu_requested, const Eigen::Vector3d& mu_applied);
+
   /// Clears the integral of the position error.
   void reset();
 

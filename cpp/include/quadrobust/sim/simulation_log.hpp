@@ -12,7 +12,8 @@ namespace quadrobust {
 /// Bits of SimulationLog::status.
 enum StepStatus : int {
   kStatusOk = 0,
-  kStatusPositionSaturated = 1,  ///< thrust or tilt limit of the position controller active
+  kStatusPositionSaturated = 1,  ///< a limit of the allocation acted: the position controller's thrust or
+                                 ///< tilt limit, or with the ch. 5 optimiser a magnitude or rate bound
   kStatusRotorClipped = 2,       ///< the mixer clipped a rotor speed
   kStatusAllocationFallback = 4, ///< the attitude optimiser failed; the bounded analytical solution flew
 };

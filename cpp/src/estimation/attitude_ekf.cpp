@@ -261,35 +261,42 @@ bool AttitudeEkf::accelerometer_update(const Eigen::Vector3d& specific_force,
 
   const Eigen::Matrix<double, 3, 6> h = accelerometer_jacobian(x_, params_.gravity, body_velocity);
   const Eigen::Vector3d y = f - accelerometer_model(x_, params_.gravity, last_gyro_, body_velocity);
-  // H = [h_phi h_theta | skew(v_B)]: without a body velocity only the two angle columns
-  // are non-zero, so P H' and H P H' need only those (a third of the dense products).
-  Eigen::Matrix<double, 6, 3> pht;
-  Eigen::Matrix3d s;
   if (body_velocity.isZero(0.0)) {
+    // Without a body velocity only the two angle columns h_a = [h_phi h_theta] of H are
+    // non-zero, and R = r I: the exact update is then a rank-2 one (header "Covariance").
+    // With C = P(:, 0:1), N = h_a' h_a, b = h_a' y, A = N P(0:1, 0:1) + r I:
+    //   x += C A^-1 b,   P -= C W C',   W = A^-1 N (symmetric).
     const Eigen::Matrix<double, 3, 2> h_angles = h.leftCols<2>();
-    pht.noalias() = p_.leftCols<2>() * h_angles.transpose();
-    s.noalias() = h_angles * pht.topRows<2>();
+    const Eigen::Matrix<double, 6, 2> c = p_.leftCols<2>();
+    const Eigen::Matrix2d n = h_angles.transpose() * h_angles;
+    const Eigen::Vector2d b = h_angles.transpose() * y;
+    Eigen::Matrix2d a = n * c.topRows<2>();
+    a.diagonal().array() += variance;
+    const Eigen::Matrix2d a_inv = a.inverse();  // det A > 0: N P PSD times PD, shifted by r > 0
+    x_ += c * (a_inv * b);
+    Eigen::Matrix2d w = a_inv * n;
+    w = 0.5 * (w + w.transpose());
+    const Eigen::Matrix<double, 6, 2> cw = c * w;
+    p_.noalias() -= cw * c.transpose();
+    p_ = 0.5 * (p_ + p_.transpose()).eval();
+    wrap_yaw_state();
   } else {
-    pht.noalias() = p_ * h.transpose();
-    s.noalias() = h * pht;
-  }
-  s.diagonal().array() += variance;
-  const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
-  x_ += k * y;
-  wrap_yaw_state();
-  // Joseph form (I - K H) P (I - K H)' + K R K', evaluated as two rank-3 corrections:
-  // P1 = P - K (H P), then P1 - (P1 H') K' + R K K' = P1 + (R K - P1 H') K' (one
-  // product for the two outer terms) instead of dense 6x6 products.
-  Matrix6 p = p_;
-  p.noalias() -= k * pht.transpose();  // P1; H P = (P H')' as P is symmetric
-  Eigen::Matrix<double, 6, 3> correction = variance * k;
-  if (body_velocity.isZero(0.0)) {
-    correction.noalias() -= p.leftCols<2>() * h.leftCols<2>().transpose();
-  } else {
+    const Eigen::Matrix<double, 6, 3> pht = p_ * h.transpose();
+    Eigen::Matrix3d s = h * pht;
+    s.diagonal().array() += variance;
+    const Eigen::Matrix<double, 6, 3> k = pht * s.inverse();
+    x_ += k * y;
+    wrap_yaw_state();
+    // Joseph form (I - K H) P (I - K H)' + K R K', evaluated as two rank-3 corrections:
+    // P1 = P - K (H P), then P1 - (P1 H') K' + R K K' = P1 + (R K - P1 H') K' (one
+    // product for the two outer terms) instead of dense 6x6 products.
+    Matrix6 p = p_;
+    p.noalias() -= k * pht.transpose();  // P1; H P = (P H')' as P is symmetric
+    Eigen::Matrix<double, 6, 3> correction = variance * k;
     correction.noalias() -= p * h.transpose();
+    p.noalias() += correction * k.transpose();
+    p_ = 0.5 * (p + p.transpose());
   }
-  p.noalias() += correction * k.transpose();
-  p_ = 0.5 * (p + p.transpose());
   ++accel_used_;
   return true;
 }

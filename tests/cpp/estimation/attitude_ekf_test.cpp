@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <limits>
@@ -247,6 +248,37 @@ TEST(AttitudeEkf, CovarianceStaysSymmetricPositiveDefiniteOver1e5Steps) {
             << r.asymmetry << "\n";
   EXPECT_GT(r.min_eigenvalue, 0.0);
   EXPECT_LT(r.asymmetry, 1e-12);
+}
+
+TEST(AttitudeEkf, RankTwoAccelerometerUpdateEqualsTheJosephForm) {
+  // Without a body velocity the update runs in the reduced rank-2 form (header
+  // "Covariance"); with a body velocity of 1e-200 m/s (no effect on the model) it runs
+  // in the full Joseph form. Two filters fed the same tumbling-gyro sequence and tilted
+  // specific forces must agree at every step.
+  AttitudeEkfParams params;
+  params.accel_gate = 0.0;  // every sample fused
+  AttitudeEkf reduced(params), joseph(params);
+  reduced.reset({0.3, -0.2, 1.0}, {0.01, -0.02, 0.005});
+  joseph.reset({0.3, -0.2, 1.0}, {0.01, -0.02, 0.005});
+  const Eigen::Vector3d tiny(1e-200, 0.0, 0.0);
+  double max_state = 0.0, max_cov = 0.0, max_cov_entry = 0.0;
+  for (int k = 0; k < 2000; ++k) {
+    const double t = 1e-3 * k;
+    const Eigen::Vector3d gyro(0.8 * std::sin(3.0 * t), -0.5 * std::cos(2.0 * t), 0.3);
+    const Eigen::Vector3d force(2.0 * std::sin(t), -1.5 + std::cos(5.0 * t), 9.3);
+    reduced.predict(gyro, 1e-3);
+    joseph.predict(gyro, 1e-3);
+    ASSERT_TRUE(reduced.update_accelerometer(force));
+    ASSERT_TRUE(joseph.update_accelerometer(force, tiny));
+    max_state = std::max(max_state, (reduced.state() - joseph.state()).cwiseAbs().maxCoeff());
+    max_cov = std::max(max_cov, (reduced.covariance() - joseph.covariance()).cwiseAbs().maxCoeff());
+    max_cov_entry = std::max(max_cov_entry, joseph.covariance().cwiseAbs().maxCoeff());
+  }
+  std::cout << "[ figures  ] rank-2 vs Joseph over 2000 updates: max |dx| " << max_state << ", max |dP| "
+            << max_cov << " (largest |P_ij| " << max_cov_entry << ")\n";
+  EXPECT_LT(max_state, 1e-12);
+  EXPECT_LT(max_cov, 1e-12 * max_cov_entry);
+  EXPECT_EQ(reduced.covariance(), reduced.covariance().transpose());
 }
 
 TEST(AttitudeEkf, YawAcrossPlusMinusPiHasNoJump) {

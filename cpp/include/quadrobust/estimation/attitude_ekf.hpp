@@ -64,12 +64,22 @@
 // are given (mag_norm_reference > 0, with mag_dip_reference) or learnt as the mean norm
 // and dip of the first mag_reference_samples samples (those are fused ungated).
 //
-// Covariance: the measurement update is in Joseph form,
-//   P = (I - K H) P (I - K H)^T + K R K^T,   then P = (P + P^T) / 2,
-// so P stays symmetric positive definite over long runs (tested over 1e5 steps). For
-// the scalar compass update (H = e_3^T, optimal gain) that form equals the rank-1
-// downdate P - S k k^T exactly, which is what we evaluate; the prediction exploits
-// F = [A B; 0 I] blockwise (the hot loop's cost, README "Benchmarks").
+// Covariance: the accelerometer update with a body velocity is in Joseph form,
+//   P = (I - K H) P (I - K H)^T + K R K^T,   then P = (P + P^T) / 2.
+// For the optimal gain that form equals the Schur complement P - P H' S^-1 H P, and two
+// updates use an exactly equivalent cheaper form of it (P stays symmetric positive
+// definite over long runs either way; tested over 1e5 steps):
+//  - compass (H = e_3^T): the rank-1 downdate P - S k k^T;
+//  - accelerometer without a body velocity (the simulator's and the flight-log
+//    replay's case): H = [h_a 0] with the 3x2 block h_a of the two tilt angles and
+//    R = r I. Then with C = P(:, 0:1), N = h_a' h_a, A = N C(0:1, :) + r I,
+//      K y = C A^-1 h_a' y   and   P - K S K' = P - C (A^-1 N) C',
+//    (push-through identity: P H' S^-1 = C h_a' (h_a P11 h_a' + r I)^-1
+//    = C (N P11 + r I)^-1 h_a'), a rank-2 update with one 2x2 inverse instead of
+//    the 3x3 one and the 6x3 products (A^-1 N is symmetric; it is symmetrised against
+//    rounding). A test checks it against the Joseph form to 1e-12.
+// The prediction exploits F = [A B; 0 I] blockwise (the hot loop's cost, README
+// "Benchmarks").
 //
 // Defaults are chosen for the simulator (ImuParams defaults, cpp/src/sim/scenario.cpp
 // hover preset, 1 kHz):

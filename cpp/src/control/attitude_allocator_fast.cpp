@@ -26,7 +26,9 @@
 //     U1/m + g)), the rounding of J (r = mu - B is a difference of terms of that size).
 //     The last term admits the final Newton steps, whose decrease (~1e-17 when J ~ 1e-2)
 //     J cannot resolve although g and H, and hence the step, are still accurate.
-// Stop: a full step (a = 1) with ||z(1) - z||_inf <= tolerance (Newton is quadratic
+// Stop: J(z) <= exact_fit_cost() before an iteration (the exact-fit stop of
+// attitude_allocator.hpp; checked on the start without evaluating anything, its J is
+// known), a full step (a = 1) with ||z(1) - z||_inf <= tolerance (Newton is quadratic
 // there, so the error left is far smaller), or a Newton direction below tolerance
 // (not taken: z is within tolerance already, and J and B(z) are then known).
 #include <algorithm>

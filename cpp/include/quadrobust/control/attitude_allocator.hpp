@@ -180,9 +180,10 @@ struct AllocationResult {
   int iterations = 0;       ///< Newton iterations (fast), objective evaluations (slsqp), 0 (analytical)
   bool converged = false;   ///< the stop test was met (analytical: true unless it fell back)
   bool fell_back = false;   ///< the bounded analytical solution replaced the method's own
-  /// analytical: 0. slsqp: the nlopt::result (1..6) or, when NLopt threw, its negative
-  /// code (-1 failure, -2 invalid args, -3 out of memory, -4 roundoff limited, -5 forced
-  /// stop); kNonFiniteResult when NLopt returned a non-finite point. fast: 4 (step below
+  /// analytical: 0. slsqp: the nlopt::result (1..6; 2 = the exact-fit stop) or, when NLopt
+  /// threw, its negative code (-1 failure, -2 invalid args, -3 out of memory, -4 roundoff
+  /// limited, -5 forced stop); kNonFiniteResult when NLopt returned a non-finite point.
+  /// fast: 2 (exact fit, as NLOPT_STOPVAL_REACHED), 4 (step below
   /// tolerance, as NLOPT_XTOL_REACHED), 5 (max_iterations, as NLOPT_MAXEVAL_REACHED),
   /// -4 (no decrease above the rounding of J: iterate kept, not converged).
   /// kNonFiniteInput for a non-finite mu / yaw_reference (all methods but slsqp, which

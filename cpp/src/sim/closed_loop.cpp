@@ -90,7 +90,9 @@ SimulationLog simulate(const Scenario& sc) {
   // D(t) on the grid of RK4 stage times, spacing h/2 = dt / (2 substeps).
   const double half_stage = dt / (2.0 * sc.substeps);
   PeriodicSampler periodic(sc.periodic, half_stage);
-  std::vector<Vector6d> stage_disturbance(static_cast<std::size_t>(2 * sc.substeps + 1));
+  // Without harmonic series D(t) is its constant offset (the chapter 6 preset): no grid.
+  const bool periodic_constant = sc.periodic.series().empty();
+  std::vector<Vector6d> stage_disturbance(static_cast<std::size_t>(2 * sc.substeps + 1), periodic.value());
   PositionReference next_reference = ref0;
   for (long k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * dt;
@@ -211,14 +213,17 @@ SimulationLog simulate(const Scenario& sc) {
     // D(t) at this step's RK4 stage times t + j h/2 (j = 0..2S) from the grid sampler;
     // the trigonometry of x is true_trig's.
     const double t_next = t + dt;
-    stage_disturbance[0] = periodic_now;
-    for (int j = 1; j <= 2 * sc.substeps; ++j) {
-      stage_disturbance[static_cast<std::size_t>(j)] = periodic.advance();
+    if (!periodic_constant) {
+      stage_disturbance[0] = periodic_now;
+      for (int j = 1; j <= 2 * sc.substeps; ++j) {
+        stage_disturbance[static_cast<std::size_t>(j)] = periodic.advance();
+      }
     }
     x = plant.step(
         x, input, t, dt, sc.substeps,
-        [&](double time) {
-          const long j = std::lround((time - t) / half_stage);
+        [&](double time) -> const Vector6d& {
+          // Stage times are t + j h/2 up to rounding: j = nearest integer (>= 0 here).
+          const long j = static_cast<long>((time - t) / half_stage + 0.5);
           return stage_disturbance[static_cast<std::size_t>(std::clamp(j, 0L, 2L * sc.substeps))];
         },
         &true_trig);

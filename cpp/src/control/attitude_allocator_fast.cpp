@@ -86,26 +86,25 @@ AllocationResult AttitudeAllocator::solve_fast(const AllocationCost& cost, const
   const double tol = p.tolerance;
   const double exact_fit = p.exact_fit_cost();
   AllocationResult r;
-  if (start.cost <= exact_fit) {  // the start is an exact fit already (false for a NaN cost)
-    r.z = start.z;
-    r.iterations = 0;
-    r.solver_code = 2;
-    r.converged = true;
-    r.fell_back = false;
-    r.cost = start.cost;
-    r.mu_applied = start.mu_applied;
-    finish(r, nullptr, lo, hi);
-    return r;
-  }
   Eigen::Vector4d z = project(start.z, lo, hi);
   Eigen::Vector4d g, g_trial;
   Eigen::Matrix4d h, h_trial, h_gn, h_gn_trial;
   Eigen::Vector3d b, b_trial;  // B(z): the result's mu_applied without another evaluation
-  double j = cost.evaluate(z, &g, &h, &h_gn, &b);
+  double j;
   int code = 5;  // max_iterations unless a stop test is met
   int iterations = 0;
+  // A start that is an exact fit already (its J is known; false for a NaN cost) needs
+  // no derivatives and no iteration.
+  const bool start_fits = start.cost <= exact_fit;
+  if (start_fits) {
+    j = start.cost;
+    b = start.mu_applied;
+    code = 2;
+  } else {
+    j = cost.evaluate(z, &g, &h, &h_gn, &b);
+  }
 
-  while (iterations < p.max_iterations) {
+  while (!start_fits && iterations < p.max_iterations) {
     if (!std::isfinite(j) || !g.allFinite() || !h.allFinite()) {
       code = AllocationResult::kNonFiniteResult;
       break;

@@ -317,10 +317,9 @@ void AttitudeEkf::update_yaw(double yaw_measured) {
 bool AttitudeEkf::magnetometer_accepted(const Eigen::Vector3d& mag_body) {
   const double norm = mag_body.norm();
   if (!std::isfinite(norm) || !(norm > 0.0)) return false;
-  const double dip = magnetic_dip(mag_body, x_(0), x_(1));
   if (params_.mag_norm_reference <= 0.0 && mag_learnt_ < params_.mag_reference_samples) {
     mag_norm_sum_ += norm;
-    mag_dip_sum_ += dip;
+    mag_dip_sum_ += magnetic_dip(mag_body, x_(0), x_(1));
     ++mag_learnt_;
     mag_norm_ref_ = mag_norm_sum_ / mag_learnt_;
     mag_dip_ref_ = mag_dip_sum_ / mag_learnt_;
@@ -329,7 +328,11 @@ bool AttitudeEkf::magnetometer_accepted(const Eigen::Vector3d& mag_body) {
   if (params_.mag_norm_gate > 0.0 && std::abs(norm - mag_norm_ref_) > params_.mag_norm_gate * mag_norm_ref_) {
     return false;
   }
-  if (params_.mag_dip_gate > 0.0 && std::abs(dip - mag_dip_ref_) > params_.mag_dip_gate) return false;
+  // The dip (a tilt-compensated atan2) only when its gate is on.
+  if (params_.mag_dip_gate > 0.0 &&
+      std::abs(magnetic_dip(mag_body, x_(0), x_(1)) - mag_dip_ref_) > params_.mag_dip_gate) {
+    return false;
+  }
   return true;
 }
 

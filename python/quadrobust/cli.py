@@ -133,9 +133,6 @@ def _best_steps_per_second(scenario, repeat: int) -> tuple[int, float]:
     return int(log.steps), best
 
 
-OPTIMISERS = ("slsqp", "fast")  # the allocation methods that have a warm start
-
-
 def _bench(args: argparse.Namespace) -> dict:
     """Every variant in one run of the program, so they share the machine's state."""
     from . import experiments
@@ -146,7 +143,7 @@ def _bench(args: argparse.Namespace) -> dict:
     for method in experiments.ALLOCATION_METHODS:
         cases.append((f"helix_af (ch. 6), {method} allocation",
                       experiments.configure_stack(helix_af, allocation=method)))
-    for method in OPTIMISERS:  # the thesis's warm start at the previous solution alone
+    for method in experiments.OPTIMISERS:  # the thesis's warm start at the previous solution alone
         scenario = experiments.configure_stack(helix_af, allocation=method)
         scenario.allocation.warm_start = "previous"
         cases.append((f"helix_af (ch. 6), {method}, start previous", scenario))
@@ -158,7 +155,7 @@ def _bench(args: argparse.Namespace) -> dict:
                           "steps_per_second": steps / best})
     allocation = []
     starts = [(m, "previous_or_closed_form") for m in experiments.ALLOCATION_METHODS]
-    starts += [(m, "previous") for m in OPTIMISERS]
+    starts += [(m, "previous") for m in experiments.OPTIMISERS]
     for method, start in starts:
         timing = qr.benchmark_allocation(method, args.allocations, seed=1, warm_start=start)
         allocation.append({"method": method, "warm_start": start, **timing})

@@ -36,6 +36,8 @@ ATTITUDE_VARIANTS = ("nested-af", "nested", "smc")
 
 #: Allocation methods accepted by :func:`configure_stack` and ``--allocation``.
 ALLOCATION_METHODS = ("analytical", "slsqp", "fast")
+#: The allocation methods that optimise, and so have a warm start (AttitudeAllocatorParams.warm_start).
+OPTIMISERS = tuple(m for m in ALLOCATION_METHODS if m != "analytical")
 
 
 def preset(name: str) -> _core.Scenario:

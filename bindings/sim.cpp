@@ -193,8 +193,16 @@ void define_sim(py::module_& m) {
 
   py::class_<SimulationLog> log_class(m, "SimulationLog",
                                       "Per-step record of a closed-loop run (one row per control step).");
+  // Read-only numpy views of the log's memory (the log stays alive while a view does).
   for_each_log_series([&](const char* name, auto member, const char* doc) {
-    log_class.def_readonly(name, member, doc);
+    log_class.def_property_readonly(
+        name,
+        [member](const SimulationLog& log) {
+          using Plain = typename std::decay_t<decltype(log.*member)>::PlainObject;
+          const auto& series = log.*member;
+          return Eigen::Map<const Plain>(series.data(), series.rows(), series.cols());
+        },
+        doc);
   });
   log_class
       .def_readonly("steps", &SimulationLog::steps, "steps completed")
@@ -209,7 +217,10 @@ void define_sim(py::module_& m) {
       .def(py::pickle(
           [](const SimulationLog& log) {
             py::dict d;
-            for_each_log_series([&](const char* name, auto member, const char*) { d[name] = log.*member; });
+            for_each_log_series([&](const char* name, auto member, const char*) {
+              using Plain = typename std::decay_t<decltype(log.*member)>::PlainObject;
+              d[name] = Plain(log.*member);  // a copy: the state must not view the log
+            });
             d["steps"] = log.steps;
             d["diverged"] = log.diverged;
             d["divergence_time"] = log.divergence_time;
@@ -220,15 +231,22 @@ void define_sim(py::module_& m) {
           },
           [](const py::dict& d) {
             SimulationLog log;
-            log.steps = d["steps"].cast<long>();
+            const long steps = d["steps"].cast<long>();
+            if (steps < 0) {
+              throw py::value_error("SimulationLog state: steps is " + std::to_string(steps) +
+                                    "; it must be >= 0");
+            }
+            log.allocate(steps);
+            log.steps = steps;
             for_each_log_series([&](const char* name, auto member, const char*) {
-              using Series = std::decay_t<decltype(log.*member)>;
-              log.*member = d[name].template cast<Series>();
-              if ((log.*member).rows() != log.steps) {
+              using Plain = typename std::decay_t<decltype(log.*member)>::PlainObject;
+              const Plain value = d[name].template cast<Plain>();
+              if (value.rows() != log.steps) {
                 throw py::value_error(std::string("SimulationLog state: every series must have steps (") +
                                       std::to_string(log.steps) + ") rows, " + name + " has " +
-                                      std::to_string((log.*member).rows()));
+                                      std::to_string(value.rows()));
               }
+              log.*member = value;
             });
             log.diverged = d["diverged"].cast<bool>();
             log.divergence_time = d["divergence_time"].cast<double>();

@@ -3873,32 +3873,32 @@ class SimulationLog:
         (N,) optimiser iterations (0 with the analytical allocation)
         """
     @property
-    def attitude_command(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 4]"]:
+    def attitude_command(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 4]", "flags.c_contiguous"]:
         """
         (N, 4) allocator output phi_r, theta_r, psi_r [rad], U1 [N], before the reference filter
         """
     @property
-    def attitude_covariance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]"]:
+    def attitude_covariance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]", "flags.c_contiguous"]:
         """
         (N, 6) EKF covariance diagonal [rad^2 x3, (rad/s)^2 x3] (NaN without the EKF)
         """
     @property
-    def body_rates(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def body_rates(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) true body rates [rad/s]
         """
     @property
-    def controls(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 4]"]:
+    def controls(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 4]", "flags.c_contiguous"]:
         """
         (N, 4) realised U1 [N], U2..U4 [N m]
         """
     @property
-    def disturbance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]"]:
+    def disturbance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]", "flags.c_contiguous"]:
         """
         (N, 6) true lumped disturbance [m/s^2 x3 world, rad/s^2 x3]
         """
     @property
-    def disturbance_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]"]:
+    def disturbance_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]", "flags.c_contiguous"]:
         """
         (N, 6) what the control laws fed forward
         """
@@ -3913,37 +3913,37 @@ class SimulationLog:
         when it diverged [s]
         """
     @property
-    def euler(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def euler(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) true Euler angles [rad]
         """
     @property
-    def euler_acceleration_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def euler_acceleration_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) estimated Euler accelerations [rad/s^2] (zero from the pass-through estimator)
         """
     @property
-    def euler_accelerations(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def euler_accelerations(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) true Euler accelerations [rad/s^2]
         """
     @property
-    def euler_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def euler_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) estimated Euler angles [rad]
         """
     @property
-    def euler_rate_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def euler_rate_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) estimated Euler rates [rad/s]
         """
     @property
-    def euler_reference(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def euler_reference(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) filtered reference [rad]
         """
     @property
-    def gyro_bias_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def gyro_bias_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) estimated gyro bias [rad/s] (NaN with the pass-through estimator)
         """
@@ -3953,27 +3953,27 @@ class SimulationLog:
         'ok' or why the run stopped
         """
     @property
-    def position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) true position [m]
         """
     @property
-    def rate_covariance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]"]:
+    def rate_covariance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]", "flags.c_contiguous"]:
         """
         (N, 6) rate KF covariance diagonal [(rad/s)^2 x3, (rad/s^2)^2 x3] (NaN without the KF)
         """
     @property
-    def reference_position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def reference_position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) [m]
         """
     @property
-    def reference_velocity(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def reference_velocity(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) [m/s]
         """
     @property
-    def rotor_speeds(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 4]"]:
+    def rotor_speeds(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 4]", "flags.c_contiguous"]:
         """
         (N, 4) [rad/s]
         """
@@ -3993,7 +3993,7 @@ class SimulationLog:
         (N,) [s]
         """
     @property
-    def velocity(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
+    def velocity(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) true velocity [m/s]
         """

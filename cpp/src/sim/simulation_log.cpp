@@ -1,78 +1,111 @@
 #include "quadrobust/sim/simulation_log.hpp"
 
 #include <cstddef>
-#include <cstdint>
-
-#if defined(__linux__)
-#include <sys/mman.h>
-#include <unistd.h>
-#endif
+#include <cstring>
+#include <new>
+#include <type_traits>
+#include <utility>
 
 namespace quadrobust {
 
 namespace {
 
-/// Calls f(series, columns) for every per-step series of the log, so allocate() and
-/// truncate() cannot disagree about which series exist.
+/// Calls f(series) for every per-step series of the log, in the order they are laid out
+/// in its block, so bind() and the block's size cannot disagree about which series exist.
 template <typename F>
 void for_each_series(SimulationLog& log, F&& f) {
-  for (RowMatrix<3>* m : {&log.position, &log.reference_position, &log.velocity,
+  f(log.time);
+  for (LogSeries<3>* m : {&log.position, &log.reference_position, &log.velocity,
                           &log.reference_velocity, &log.euler, &log.euler_reference,
                           &log.body_rates, &log.euler_accelerations, &log.euler_estimate,
                           &log.euler_rate_estimate, &log.euler_acceleration_estimate,
                           &log.gyro_bias_estimate}) {
-    f(*m, 3);
+    f(*m);
   }
-  f(log.controls, 4);
-  f(log.rotor_speeds, 4);
-  f(log.disturbance, 6);
-  f(log.disturbance_estimate, 6);
-  f(log.attitude_covariance, 6);
-  f(log.rate_covariance, 6);
-  f(log.attitude_command, 4);
+  f(log.controls);
+  f(log.rotor_speeds);
+  f(log.disturbance);
+  f(log.disturbance_estimate);
+  f(log.attitude_covariance);
+  f(log.rate_covariance);
+  f(log.attitude_command);
+  f(log.allocation_iterations);
+  f(log.status);
+}
+
+/// Each series starts on a cache line of its own.
+std::size_t slice_bytes(std::size_t bytes) { return (bytes + 63) & ~std::size_t{63}; }
+
+template <typename Series>
+std::size_t series_bytes(long capacity) {
+  return slice_bytes(sizeof(typename Series::Scalar) * static_cast<std::size_t>(Series::ColsAtCompileTime) *
+                     static_cast<std::size_t>(capacity));
 }
 
 }  // namespace
 
-namespace {
-/// Maps the whole pages of [data, data + bytes) now, in one system call, instead of one
-/// page fault per 4 KiB page when the loop first writes there. A 20 s log is ~13 MB, ~3000
-/// pages: measured on the 2-core VM, the faults took ~12 ms of a ~70 ms run, inside the
-/// hot loop; with the pre-fault the run's CPU time fell by 5-8 % (perf stat -r 30). Linux
-/// >= 5.14 (MADV_POPULATE_WRITE); elsewhere, or if the call fails, pages fault in lazily
-/// as before: only the timing differs, never the numbers.
-void prefault(void* data, std::size_t bytes) {
-#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
-  static const auto page = static_cast<std::uintptr_t>(sysconf(_SC_PAGESIZE));
-  const auto first = reinterpret_cast<std::uintptr_t>(data);
-  const std::uintptr_t begin = (first + page - 1) & ~(page - 1);
-  const std::uintptr_t end = (first + bytes) & ~(page - 1);
-  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_WRITE);
-#else
-  (void)data;
-  (void)bytes;
-#endif
+void SimulationLog::bind(long capacity, long rows) {
+  char* const base = static_cast<char*>(buffer_.data());
+  std::size_t offset = 0;
+  for_each_series(*this, [&](auto& series) {
+    using Series = std::decay_t<decltype(series)>;
+    using Scalar = typename Series::Scalar;
+    Scalar* const data = base == nullptr ? nullptr : reinterpret_cast<Scalar*>(base + offset);
+    // Re-pointing a Map is done by constructing it again in place (Eigen's documented way).
+    if constexpr (Series::IsVectorAtCompileTime) {
+      new (&series) Series(data, rows);
+    } else {
+      new (&series) Series(data, rows, Series::ColsAtCompileTime);
+    }
+    offset += series_bytes<Series>(capacity);
+  });
 }
-}  // namespace
 
 void SimulationLog::allocate(long n) {
-  time.resize(n);
-  status.resize(n);
-  allocation_iterations.resize(n);
-  for_each_series(*this, [n](auto& m, int cols) {
-    m.resize(n, cols);
-    prefault(m.data(), sizeof(double) * static_cast<std::size_t>(m.size()));
-  });
-  prefault(time.data(), sizeof(double) * static_cast<std::size_t>(n));
+  if (n < 0) n = 0;
+  std::size_t bytes = 0;
+  for_each_series(*this, [&](auto& series) { bytes += series_bytes<std::decay_t<decltype(series)>>(n); });
+  buffer_ = PageBuffer(bytes);
+  capacity_ = n;
+  bind(n, n);
   steps = 0;
 }
 
-void SimulationLog::truncate() {
-  const long n = steps;
-  time.conservativeResize(n);
-  status.conservativeResize(n);
-  allocation_iterations.conservativeResize(n);
-  for_each_series(*this, [n](auto& m, int cols) { m.conservativeResize(n, cols); });
+void SimulationLog::truncate() { bind(capacity_, steps); }
+
+void SimulationLog::copy_outcome(const SimulationLog& other) {
+  steps = other.steps;
+  diverged = other.diverged;
+  divergence_time = other.divergence_time;
+  message = other.message;
+  wall_seconds = other.wall_seconds;
+  allocation_fallbacks = other.allocation_fallbacks;
+}
+
+SimulationLog::SimulationLog(const SimulationLog& other) {
+  allocate(other.capacity_);
+  if (buffer_.data() != nullptr) std::memcpy(buffer_.data(), other.buffer_.data(), buffer_.size());
+  bind(capacity_, other.rows());
+  copy_outcome(other);
+}
+
+SimulationLog& SimulationLog::operator=(const SimulationLog& other) {
+  if (this != &other) *this = SimulationLog(other);
+  return *this;
+}
+
+SimulationLog::SimulationLog(SimulationLog&& other) noexcept { *this = std::move(other); }
+
+SimulationLog& SimulationLog::operator=(SimulationLog&& other) noexcept {
+  if (this != &other) {
+    const long rows = other.rows();
+    buffer_ = std::move(other.buffer_);  // the block does not move: views stay valid
+    capacity_ = std::exchange(other.capacity_, 0);
+    bind(capacity_, rows);
+    other.bind(0, 0);
+    copy_outcome(other);
+  }
+  return *this;
 }
 
 }  // namespace quadrobust

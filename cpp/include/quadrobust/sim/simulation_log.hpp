@@ -1,11 +1,12 @@
 #pragma once
 // Per-step record of a closed-loop run: one row per control step k at t_k = k dt,
-// truth and estimate kept apart. Allocated once before the loop.
+// truth and estimate kept apart. Allocated once before the loop, in one block.
 
 #include <Eigen/Core>
 #include <string>
 
 #include "quadrobust/common/eigen_types.hpp"
+#include "quadrobust/common/page_buffer.hpp"
 
 namespace quadrobust {
 
@@ -18,26 +19,38 @@ enum StepStatus : int {
   kStatusAllocationFallback = 4, ///< the attitude optimiser failed; the bounded analytical solution flew
 };
 
+/// The log's series are views (Eigen::Map) into one block of memory owned by the log,
+/// so the closed loop writes them without a page fault (see common/page_buffer.hpp).
+/// They behave as the Eigen matrices they view: log.position(k, 0), .row(k), .col(i).
+template <int Cols>
+using LogSeries = Eigen::Map<RowMatrix<Cols>>;
+using LogVector = Eigen::Map<Eigen::VectorXd>;
+using LogIntVector = Eigen::Map<Eigen::VectorXi>;
+
 struct SimulationLog {
-  Eigen::VectorXd time;                  ///< (N) [s]
-  RowMatrix<3> position, reference_position, velocity, reference_velocity;  ///< (N, 3) world
-  RowMatrix<3> euler, euler_reference;   ///< (N, 3) [rad]
-  RowMatrix<3> body_rates;               ///< (N, 3) [rad/s]
-  RowMatrix<4> controls;                 ///< (N, 4) realised U1 [N], U2..U4 [N m]
-  RowMatrix<4> rotor_speeds;             ///< (N, 4) commanded (= realised with ideal motors) [rad/s]
-  RowMatrix<6> disturbance;              ///< (N, 6) true lumped disturbance [m/s^2 x3, rad/s^2 x3]
-  RowMatrix<6> disturbance_estimate;     ///< (N, 6) what the control law fed forward
-  RowMatrix<3> euler_accelerations;      ///< (N, 3) true Euler accelerations [rad/s^2]
+  LogVector time{nullptr, 0};            ///< (N) [s]
+  LogSeries<3> position{nullptr, 0, 3};  ///< (N, 3) true position [m]
+  LogSeries<3> reference_position{nullptr, 0, 3};  ///< (N, 3) [m]
+  LogSeries<3> velocity{nullptr, 0, 3};            ///< (N, 3) true velocity [m/s]
+  LogSeries<3> reference_velocity{nullptr, 0, 3};  ///< (N, 3) [m/s]
+  LogSeries<3> euler{nullptr, 0, 3};               ///< (N, 3) [rad]
+  LogSeries<3> euler_reference{nullptr, 0, 3};     ///< (N, 3) filtered reference [rad]
+  LogSeries<3> body_rates{nullptr, 0, 3};          ///< (N, 3) [rad/s]
+  LogSeries<4> controls{nullptr, 0, 4};            ///< (N, 4) realised U1 [N], U2..U4 [N m]
+  LogSeries<4> rotor_speeds{nullptr, 0, 4};  ///< (N, 4) commanded (= realised with ideal motors) [rad/s]
+  LogSeries<6> disturbance{nullptr, 0, 6};   ///< (N, 6) true lumped disturbance [m/s^2 x3, rad/s^2 x3]
+  LogSeries<6> disturbance_estimate{nullptr, 0, 6};  ///< (N, 6) what the control law fed forward
+  LogSeries<3> euler_accelerations{nullptr, 0, 3};   ///< (N, 3) true Euler accelerations [rad/s^2]
   // What the controllers flew on (the estimator's output):
-  RowMatrix<3> euler_estimate;           ///< (N, 3) [rad]
-  RowMatrix<3> euler_rate_estimate;      ///< (N, 3) [rad/s]
-  RowMatrix<3> euler_acceleration_estimate;  ///< (N, 3) [rad/s^2] (zero from the pass-through estimator)
-  RowMatrix<3> gyro_bias_estimate;       ///< (N, 3) [rad/s] (NaN: the pass-through estimator has none)
-  RowMatrix<6> attitude_covariance;      ///< (N, 6) EKF P diagonal [rad^2 x3, (rad/s)^2 x3] (NaN without EKF)
-  RowMatrix<6> rate_covariance;          ///< (N, 6) rate KF P diagonal [(rad/s)^2 x3, (rad/s^2)^2 x3] (NaN without)
-  RowMatrix<4> attitude_command;         ///< (N, 4) allocator output [phi_r, theta_r, psi_r rad, U1 N], before the reference filter
-  Eigen::VectorXi allocation_iterations; ///< (N) optimiser iterations (0 for the analytical allocation)
-  Eigen::VectorXi status;                ///< (N) StepStatus bits
+  LogSeries<3> euler_estimate{nullptr, 0, 3};        ///< (N, 3) [rad]
+  LogSeries<3> euler_rate_estimate{nullptr, 0, 3};   ///< (N, 3) [rad/s]
+  LogSeries<3> euler_acceleration_estimate{nullptr, 0, 3};  ///< (N, 3) [rad/s^2] (zero from the pass-through estimator)
+  LogSeries<3> gyro_bias_estimate{nullptr, 0, 3};    ///< (N, 3) [rad/s] (NaN: the pass-through estimator has none)
+  LogSeries<6> attitude_covariance{nullptr, 0, 6};   ///< (N, 6) EKF P diagonal [rad^2 x3, (rad/s)^2 x3] (NaN without EKF)
+  LogSeries<6> rate_covariance{nullptr, 0, 6};  ///< (N, 6) rate KF P diagonal [(rad/s)^2 x3, (rad/s^2)^2 x3] (NaN without)
+  LogSeries<4> attitude_command{nullptr, 0, 4};  ///< (N, 4) allocator output [phi_r, theta_r, psi_r rad, U1 N], before the reference filter
+  LogIntVector allocation_iterations{nullptr, 0};  ///< (N) optimiser iterations (0 for the analytical allocation)
+  LogIntVector status{nullptr, 0};                 ///< (N) StepStatus bits
   long steps = 0;                        ///< steps completed (rows filled)
   bool diverged = false;
   double divergence_time = 0.0;          ///< [s] when it diverged
@@ -45,9 +58,28 @@ struct SimulationLog {
   double wall_seconds = 0.0;             ///< time the run took
   long allocation_fallbacks = 0;         ///< steps on which the optimiser failed and the analytical solution flew
 
+  SimulationLog() = default;
+  /// Copies are deep (the copy owns its own block); moves hand the block over.
+  SimulationLog(const SimulationLog& other);
+  SimulationLog& operator=(const SimulationLog& other);
+  SimulationLog(SimulationLog&& other) noexcept;
+  SimulationLog& operator=(SimulationLog&& other) noexcept;
+  ~SimulationLog() = default;
+
+  /// n zeroed rows in every series; steps = 0.
   void allocate(long n);
   /// Drops the rows past `steps` (after a divergence).
   void truncate();
+  /// Rows every series has (n of allocate, or steps after truncate).
+  long rows() const { return time.rows(); }
+
+ private:
+  /// Points every series at its slice of buffer_, laid out for `capacity` rows, viewing
+  /// the first `rows` of them.
+  void bind(long capacity, long rows);
+  void copy_outcome(const SimulationLog& other);  ///< the fields after the series
+  PageBuffer buffer_;
+  long capacity_ = 0;
 };
 
 }  // namespace quadrobust

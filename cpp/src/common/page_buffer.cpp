@@ -16,12 +16,39 @@ namespace {
 constexpr std::size_t kHugePage = std::size_t{2} << 20;  // x86-64 and arm64 (4 KiB base pages)
 constexpr std::size_t kSmallPage = 4096;
 constexpr std::size_t kCacheLine = 64;
+
+#if defined(__linux__) && defined(MAP_ANONYMOUS)
+/// Blocks up to this size are worth keeping for the next request: a log of ~7 simulated
+/// minutes at 1 kHz. Longer logs are returned to the system at once.
+constexpr std::size_t kLargestSpare = std::size_t{256} << 20;
+
+/// The last mapped block this thread released, kept mapped (pages and huge pages
+/// intact) for its next request that fits: a sweep of runs then maps and zeroes its log
+/// once instead of once per run. One per thread, so no locking.
+struct SpareBlock {
+  void* data = nullptr;
+  std::size_t size = 0;
+  bool closed = false;  ///< the thread is ending: release straight to the system
+  ~SpareBlock() {
+    if (data != nullptr) munmap(data, size);
+    data = nullptr;
+    closed = true;  // for blocks of static objects destroyed after the thread's locals
+  }
+};
+thread_local SpareBlock spare_block;
+#endif
 }  // namespace
 
 PageBuffer::PageBuffer(std::size_t bytes) {
   if (bytes == 0) return;
 #if defined(__linux__) && defined(MAP_ANONYMOUS)
   if (bytes >= kHugePage) {
+    if (spare_block.data != nullptr && spare_block.size >= bytes) {
+      data_ = std::exchange(spare_block.data, nullptr);
+      size_ = std::exchange(spare_block.size, 0);
+      mapped_ = true;
+      return;
+    }
     // Map one huge page more than needed, so that a 2 MiB-aligned start exists inside,
     // and unmap the unaligned head and tail: the kernel backs only aligned 2 MiB ranges
     // with huge pages (a tail shorter than that keeps small pages).
@@ -44,12 +71,12 @@ PageBuffer::PageBuffer(std::size_t bytes) {
 #if defined(MADV_POPULATE_WRITE)
       madvise(data_, size_, MADV_POPULATE_WRITE);  // fails harmlessly before Linux 5.14
 #endif
-      return;  // anonymous mappings are zero-filled
+      return;
     }
   }
 #endif
   // Small blocks (where a huge page would cost more than it saves) and the portable
-  // fallback: zeroed, cache-line aligned heap memory; the memset also maps its pages.
+  // fallback: cache-line aligned heap memory; the memset maps its pages now.
   const std::size_t padded = (bytes + kCacheLine - 1) & ~(kCacheLine - 1);
   data_ = std::aligned_alloc(kCacheLine, padded);
   if (data_ == nullptr) throw std::bad_alloc();
@@ -77,7 +104,14 @@ PageBuffer& PageBuffer::operator=(PageBuffer&& other) noexcept {
 void PageBuffer::release() noexcept {
 #if defined(__linux__) && defined(MAP_ANONYMOUS)
   if (mapped_) {
-    munmap(data_, size_);
+    if (size_ <= kLargestSpare && !spare_block.closed) {
+      // Keep the newest block; a previous spare goes back to the system.
+      if (spare_block.data != nullptr) munmap(spare_block.data, spare_block.size);
+      spare_block.data = data_;
+      spare_block.size = size_;
+    } else {
+      munmap(data_, size_);
+    }
   } else
 #endif
   {

@@ -193,6 +193,18 @@ DrydenTurbulence::DrydenTurbulence(const DrydenParams& params, double mean_wind_
   model_.qd = s_inv.asDiagonal() * m.qd * s_inv.asDiagonal();
   model_.stationary_covariance = Matrix5d::Identity();
   noise_factor_ = covariance_factor(model_.qd);
+  // The factor is block-diagonal lower-triangular when the Cholesky succeeds; the
+  // eigen-decomposition fallback can mix blocks whose eigenvalues coincide.
+  const auto axis_of_state = [](int i) { return i == 0 ? 0 : (i <= 2 ? 1 : 2); };
+  block_diagonal_ = true;
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 0; j < 5; ++j) {
+      const bool same_axis = axis_of_state(i) == axis_of_state(j);
+      if (!same_axis && (model_.ad(i, j) != 0.0 || noise_factor_(i, j) != 0.0)) block_diagonal_ = false;
+      if (j > i && noise_factor_(i, j) != 0.0) block_diagonal_ = false;
+      if (i < 3 && axis_of_state(j) != i && model_.c(i, j) != 0.0) block_diagonal_ = false;
+    }
+  }
 
   reset(seed);
 }
@@ -207,10 +219,27 @@ void DrydenTurbulence::reset(std::uint64_t seed) {
 }
 
 Eigen::Vector3d DrydenTurbulence::step() {
-  const Eigen::Vector3d gust = model_.c * x_;
   Vector5d noise;
   for (int i = 0; i < 5; ++i) noise(i) = rng_.standard_normal();
-  x_ = model_.ad * x_ + noise_factor_ * noise;
+  if (!block_diagonal_) {
+    const Eigen::Vector3d gust = model_.c * x_;
+    x_ = model_.ad * x_ + noise_factor_ * noise;
+    return gust;
+  }
+  // The same products with the structural zeros left out: 19 multiplies instead of 65.
+  // Every row has at most two non-zero terms, and a sum of two terms does not depend on
+  // the order, so this is bit-identical to the dense products.
+  const DrydenStateSpace::Matrix5d& a = model_.ad;
+  const DrydenStateSpace::Matrix5d& f = noise_factor_;
+  const Eigen::Matrix<double, 3, 5>& c = model_.c;
+  const Eigen::Vector3d gust(c(0, 0) * x_(0), c(1, 1) * x_(1) + c(1, 2) * x_(2),
+                             c(2, 3) * x_(3) + c(2, 4) * x_(4));
+  const Vector5d x = x_;
+  x_(0) = a(0, 0) * x(0) + f(0, 0) * noise(0);
+  x_(1) = (a(1, 1) * x(1) + a(1, 2) * x(2)) + f(1, 1) * noise(1);
+  x_(2) = (a(2, 1) * x(1) + a(2, 2) * x(2)) + (f(2, 1) * noise(1) + f(2, 2) * noise(2));
+  x_(3) = (a(3, 3) * x(3) + a(3, 4) * x(4)) + f(3, 3) * noise(3);
+  x_(4) = (a(4, 3) * x(3) + a(4, 4) * x(4)) + (f(4, 3) * noise(3) + f(4, 4) * noise(4));
   return gust;
 }
 

@@ -8,6 +8,8 @@
 namespace quadrobust {
 
 std::string state_problem(const QuadrotorState& state) {
+  // The closed loop asks this every step: the healthy case is one vectorised test.
+  if (state.x.allFinite() && std::abs(state.x(7)) <= kPitchSingularityLimit) return {};
   static const char* const kNames[16] = {
       "position[0]", "position[1]", "position[2]", "velocity[0]", "velocity[1]", "velocity[2]",
       "euler[0] (roll)", "euler[1] (pitch)", "euler[2] (yaw)", "body_rates[0]", "body_rates[1]",

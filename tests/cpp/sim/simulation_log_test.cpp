@@ -21,7 +21,7 @@ SimulationLog filled_log(long n) {
   return log;
 }
 
-TEST(SimulationLog, AllocateGivesZeroedSeriesOfNRowsThatDoNotOverlap) {
+TEST(SimulationLog, AllocateGivesSeriesOfNRowsThatDoNotOverlap) {
   SimulationLog log;
   log.allocate(5000);  // ~2.9 MB: the huge-page path
   EXPECT_EQ(log.rows(), 5000);
@@ -29,8 +29,8 @@ TEST(SimulationLog, AllocateGivesZeroedSeriesOfNRowsThatDoNotOverlap) {
   EXPECT_EQ(log.position.rows(), 5000);
   EXPECT_EQ(log.rate_covariance.cols(), 6);
   EXPECT_EQ(log.status.rows(), 5000);
-  EXPECT_EQ(log.euler.squaredNorm(), 0.0);
   // Writing every series with a distinct value and reading them back finds no overlap.
+  log.reference_position.setConstant(9.0);
   log.time.setConstant(1.0);
   log.position.setConstant(2.0);
   log.velocity.setConstant(3.0);
@@ -47,7 +47,7 @@ TEST(SimulationLog, AllocateGivesZeroedSeriesOfNRowsThatDoNotOverlap) {
   EXPECT_EQ(log.attitude_command.maxCoeff(), 6.0);
   EXPECT_EQ(log.allocation_iterations.minCoeff(), 7);
   EXPECT_EQ(log.status.maxCoeff(), 8);
-  EXPECT_EQ(log.reference_position.squaredNorm(), 0.0);
+  EXPECT_EQ(log.reference_position.minCoeff(), 9.0);
 }
 
 TEST(SimulationLog, TruncateKeepsTheFilledRows) {

@@ -48,12 +48,14 @@ class GaussianSource {
 
   /// Standard normal N(0, 1).
   double standard_normal() {
-    const Ziggurat& z = ziggurat();
+    const Ziggurat& z = kZiggurat;
     for (;;) {
       const std::uint64_t bits = next_u64();
       const unsigned layer = static_cast<unsigned>(bits & 0xFF);
       const bool negative = (bits >> 8) & 1U;
-      const double x = static_cast<double>(bits >> 11) * 0x1.0p-53 * z.x[layer];
+      // u 2^-53 x[layer] with 2^-53 x[layer] tabulated: scaling by a power of two is
+      // exact, so this is the same double as (u 2^-53) x[layer], one multiply fewer.
+      const double x = static_cast<double>(bits >> 11) * z.x_scaled[layer];
       if (x < z.x[layer + 1]) return negative ? -x : x;  // inside the layer's core rectangle
       if (layer == 0) {
         // Base layer beyond r: sample the tail exactly (Marsaglia 1964).
@@ -79,6 +81,7 @@ class GaussianSource {
     static constexpr double kArea = 0.00492867323399;    // area of each layer
     std::array<double, kLayers + 1> x{};
     std::array<double, kLayers + 1> f{};
+    std::array<double, kLayers + 1> x_scaled{};  ///< x[i] 2^-53
     Ziggurat() {
       const auto density = [](double v) { return std::exp(-0.5 * v * v); };
       x[0] = kArea / density(kR);
@@ -87,13 +90,15 @@ class GaussianSource {
         x[i + 1] = std::sqrt(-2.0 * std::log(density(x[i]) + kArea / x[i]));
       }
       x[kLayers] = 0.0;
-      for (int i = 0; i <= kLayers; ++i) f[i] = density(x[i]);
+      for (int i = 0; i <= kLayers; ++i) {
+        f[i] = density(x[i]);
+        x_scaled[i] = x[i] * 0x1.0p-53;
+      }
     }
   };
-  static const Ziggurat& ziggurat() {
-    static const Ziggurat table;
-    return table;
-  }
+  // Built once at program start-up (an inline variable, below the class), so that a
+  // draw does not test a function-local static's guard: ~5 instructions of ~35.
+  static const Ziggurat kZiggurat;
 
   static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
   static std::uint64_t splitmix64(std::uint64_t& x) {
@@ -105,5 +110,7 @@ class GaussianSource {
 
   std::uint64_t state_[4]{};
 };
+
+inline const GaussianSource::Ziggurat GaussianSource::kZiggurat{};
 
 }  // namespace quadrobust

@@ -1,18 +1,24 @@
 #pragma once
-// A zero-initialised block of memory taken straight from the operating system, for
-// the large per-run buffers the closed loop writes once per step (the simulation log).
+// A block of memory for the large per-run buffers the closed loop writes once per
+// step (the simulation log), taken from the operating system rather than the heap.
 //
 // Why not the heap: a 20 s log is ~12 MB. From malloc it arrives as fresh 4 KiB pages,
 // and the kernel's per-page work (fault or populate, page-table entry, cgroup charge,
-// unmap at free) was 13-15 % of a chapter 6 closed-loop run on the 2-core VM (perf
-// record: ~16 % of samples in the kernel). Here the block is mapped with mmap, aligned
-// to 2 MiB and marked MADV_HUGEPAGE, so where transparent huge pages are available
-// ("always" or "madvise" in /sys/kernel/mm/transparent_hugepage/enabled) the kernel
-// backs it with ~6 huge pages instead of ~3000 small ones, and it is pre-faulted in one
-// madvise(MADV_POPULATE_WRITE) call so the loop never faults. Blocks under 2 MiB come
-// from the heap, zeroed (a huge page would cost more than it saves). Where any of this is
-// unavailable (no THP, Linux < 5.14, not Linux) the block is still valid, zeroed
-// memory: only the timing differs, never the numbers.
+// zeroing, unmap at free) was ~16 % of the samples of a chapter 6 closed-loop run on the
+// 2-core VM (perf record). Here a block of 2 MiB or more is
+//  - mapped with mmap, aligned to 2 MiB and marked MADV_HUGEPAGE, so that where
+//    transparent huge pages are available ("always" or "madvise" in
+//    /sys/kernel/mm/transparent_hugepage/enabled) ~6 huge pages back it instead of
+//    ~3000 small ones,
+//  - pre-faulted in one madvise(MADV_POPULATE_WRITE) call, so the loop never faults,
+//  - on release kept by its thread (one block per thread, up to 256 MiB) for that
+//    thread's next request that fits, so a sweep of runs maps its log once.
+// Smaller blocks come from the heap. Where any of this is unavailable (no THP,
+// Linux < 5.14, not Linux) the block is ordinary memory: only the timing differs,
+// never the numbers.
+//
+// The contents of a new block are unspecified (a fresh mapping is zero, a reused one
+// holds what its last owner wrote): the log writes every row it shows.
 
 #include <cstddef>
 
@@ -21,7 +27,7 @@ namespace quadrobust {
 class PageBuffer {
  public:
   PageBuffer() = default;
-  /// At least `bytes` bytes of zeroed memory, aligned to at least 64 bytes.
+  /// At least `bytes` bytes, aligned to at least 64 bytes, contents unspecified.
   /// Throws std::bad_alloc if the system has no memory for it.
   explicit PageBuffer(std::size_t bytes);
   ~PageBuffer();

@@ -127,6 +127,9 @@ class DrydenTurbulence {
   double advection_speed_;
   DrydenStateSpace model_;
   DrydenStateSpace::Matrix5d noise_factor_;  ///< F with F F' = qd, computed once
+  /// ad, F and c have the three axes' blocks (states {0}, {1, 2}, {3, 4}) and nothing
+  /// else: step() then multiplies only the non-zero entries (see step()).
+  bool block_diagonal_ = false;
   Vector5d x_ = Vector5d::Zero();
   GaussianSource rng_;
 };

@@ -3,6 +3,7 @@
 // truth and estimate kept apart. Allocated once before the loop, in one block.
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <string>
 
 #include "quadrobust/common/eigen_types.hpp"
@@ -66,8 +67,12 @@ struct SimulationLog {
   SimulationLog& operator=(SimulationLog&& other) noexcept;
   ~SimulationLog() = default;
 
-  /// n zeroed rows in every series; steps = 0.
+  /// n rows in every series, contents unspecified until written; steps = 0.
   void allocate(long n);
+  /// Copies rows [0, count) of every series of `source` to rows [first_row, first_row +
+  /// count) of this log, with cache-bypassing stores (see closed_loop.cpp for why).
+  /// Throws std::out_of_range if either log lacks the rows.
+  void copy_rows(const SimulationLog& source, long first_row, long count);
   /// Drops the rows past `steps` (after a divergence).
   void truncate();
   /// Rows every series has (n of allocate, or steps after truncate).
@@ -78,6 +83,7 @@ struct SimulationLog {
   /// the first `rows` of them.
   void bind(long capacity, long rows);
   void copy_outcome(const SimulationLog& other);  ///< the fields after the series
+  static std::size_t block_bytes(long capacity);   ///< the block's size for `capacity` rows
   PageBuffer buffer_;
   long capacity_ = 0;
 };

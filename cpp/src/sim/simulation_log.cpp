@@ -1,25 +1,18 @@
 #include "quadrobust/sim/simulation_log.hpp"
 
 #include <cstddef>
-#include <cstdint>
 #include <cstring>
 #include <new>
-#include <stdexcept>
-#include <string>
 #include <type_traits>
 #include <utility>
-
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
 
 namespace quadrobust {
 
 namespace {
 
 /// Calls f(series of log 1, series of log 2, ...) for every per-step series, in the
-/// order they are laid out in a log's block, so bind(), the block's size and the row
-/// copies cannot disagree about which series exist.
+/// order they are laid out in a log's block, so bind() and the block's size cannot
+/// disagree about which series exist.
 template <typename F, typename... Logs>
 void for_each_series(F&& f, Logs&... logs) {
   f(logs.time...);
@@ -44,26 +37,6 @@ void for_each_series(F&& f, Logs&... logs) {
   f(logs.attitude_command...);
   f(logs.allocation_iterations...);
   f(logs.status...);
-}
-
-/// Copies `bytes` from src to dst, with non-temporal (cache-bypassing) stores where dst
-/// is 16-byte aligned and the processor has them: the rows are not read again during
-/// the run, so they should neither be fetched before being overwritten nor evict the
-/// loop's working set.
-void stream_copy(void* dst, const void* src, std::size_t bytes) {
-#if defined(__SSE2__)
-  auto* d = static_cast<char*>(dst);
-  const auto* s = static_cast<const char*>(src);
-  if ((reinterpret_cast<std::uintptr_t>(d) & 15) == 0) {
-    for (; bytes >= 16; bytes -= 16, d += 16, s += 16) {
-      _mm_stream_si128(reinterpret_cast<__m128i*>(d),
-                       _mm_loadu_si128(reinterpret_cast<const __m128i*>(s)));
-    }
-  }
-  std::memcpy(d, s, bytes);
-#else
-  std::memcpy(dst, src, bytes);
-#endif
 }
 
 /// Each series starts on a cache line of its own.
@@ -108,27 +81,6 @@ void SimulationLog::allocate(long n) {
   capacity_ = n;
   bind(n, n);
   steps = 0;
-}
-
-void SimulationLog::copy_rows(const SimulationLog& source, long first_row, long count) {
-  if (count <= 0) return;
-  if (first_row < 0 || first_row + count > rows() || count > source.rows()) {
-    throw std::out_of_range("SimulationLog.copy_rows: rows [" + std::to_string(first_row) + ", " +
-                            std::to_string(first_row + count) + ") of a log with " +
-                            std::to_string(rows()) + " rows from a source with " +
-                            std::to_string(source.rows()));
-  }
-  for_each_series(
-      [&](auto& to, const auto& from) {
-        using Scalar = typename std::decay_t<decltype(to)>::Scalar;
-        const auto cols = static_cast<std::size_t>(to.cols());
-        stream_copy(to.data() + static_cast<std::size_t>(first_row) * cols, from.data(),
-                    sizeof(Scalar) * cols * static_cast<std::size_t>(count));
-      },
-      *this, source);
-#if defined(__SSE2__)
-  _mm_sfence();  // order the streamed rows before anything the caller writes next
-#endif
 }
 
 void SimulationLog::truncate() { bind(capacity_, steps); }

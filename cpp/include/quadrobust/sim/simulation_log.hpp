@@ -69,10 +69,6 @@ struct SimulationLog {
 
   /// n rows in every series, contents unspecified until written; steps = 0.
   void allocate(long n);
-  /// Copies rows [0, count) of every series of `source` to rows [first_row, first_row +
-  /// count) of this log, with cache-bypassing stores (see closed_loop.cpp for why).
-  /// Throws std::out_of_range if either log lacks the rows.
-  void copy_rows(const SimulationLog& source, long first_row, long count);
   /// Drops the rows past `steps` (after a divergence).
   void truncate();
   /// Rows every series has (n of allocate, or steps after truncate).

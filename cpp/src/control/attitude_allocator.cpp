@@ -92,7 +92,12 @@ double AllocationCost::evaluate(const Eigen::Vector4d& z, Eigen::Vector4d* gradi
   double sf, cf, st, ct, sp, cp;
   fast_sincos(z(0), sf, cf);
   fast_sincos(z(1), st, ct);
-  fast_sincos(z(2), sp, cp);
+  if (z(2) == known_yaw) {
+    sp = known_yaw_sin;
+    cp = known_yaw_cos;
+  } else {
+    fast_sincos(z(2), sp, cp);
+  }
   const double inv_m = 1.0 / nominal_mass;
   const double u = z(3) * inv_m;
   // Thrust direction n = body_z() and the products that recur below.
@@ -221,6 +226,15 @@ AllocationCost AttitudeAllocator::make_cost(const Eigen::Vector3d& mu, double ya
   c.mu = mu;
   // Nearest representative of the reference to the previous yaw (NaN stays NaN).
   c.yaw_reference = z_prev_(2) + wrap_angle(yaw_reference - z_prev_(2));
+  if (std::isfinite(c.yaw_reference)) {
+    if (c.yaw_reference != cached_yaw_) {
+      fast_sincos(c.yaw_reference, cached_yaw_sin_, cached_yaw_cos_);
+      cached_yaw_ = c.yaw_reference;
+    }
+    c.known_yaw = cached_yaw_;
+    c.known_yaw_sin = cached_yaw_sin_;
+    c.known_yaw_cos = cached_yaw_cos_;
+  }
   c.yaw_weight = params_.yaw_weight;
   c.nominal_mass = params_.nominal_mass;
   c.gravity = params_.gravity;
@@ -245,7 +259,12 @@ AllocationResult AttitudeAllocator::bounded_analytical(const AllocationCost& cos
   double psi = clip(cost.yaw_reference, lo(2), hi(2));
   if (!std::isfinite(psi)) psi = z_prev_(2);
   double sp, cp;
-  fast_sincos(psi, sp, cp);
+  if (psi == cost.known_yaw) {
+    sp = cost.known_yaw_sin;
+    cp = cost.known_yaw_cos;
+  } else {
+    fast_sincos(psi, sp, cp);
+  }
   // eq 6.12-6.14 with the floor and clamps of PositionController::allocate.
   const double mu_z_g = mu.z() + p.gravity;
   const double c = mu_z_g < p.min_vertical_acceleration ? p.min_vertical_acceleration : mu_z_g;

@@ -133,6 +133,7 @@
 //  - tolerance 1e-10 (rad, N), max_iterations 100.
 
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 
 namespace quadrobust {
@@ -210,6 +211,11 @@ struct AllocationCost {
   double yaw_weight = 0.0;                       ///< w [m^2/(s^4 rad^2)]
   double nominal_mass = 1.15;                    ///< [kg]
   double gravity = 9.8;                          ///< [m/s^2]
+  /// sin and cos of one yaw angle, known already (NaN: none). evaluate() takes them
+  /// instead of computing fast_sincos(z(2)) when z(2) is exactly that angle: the yaw
+  /// is constant over most calls, so this saves a third of its trigonometry, bit-identically.
+  double known_yaw = std::numeric_limits<double>::quiet_NaN();
+  double known_yaw_sin = 0.0, known_yaw_cos = 1.0;
 
   /// J(z); fills the gradient, the exact Hessian, the Gauss-Newton Hessian
   /// (dB^T dB + 2 w e_psi e_psi^T, positive semi-definite) and/or B(z) when the pointers
@@ -291,6 +297,12 @@ class AttitudeAllocator {
   double dt_;
   Eigen::Vector4d step_limit_;  // rate_limit * dt
   Eigen::Vector4d z_prev_;
+  // sin/cos of the last yaw reference make_cost saw: the reference is constant over
+  // most runs, and every call needs its trigonometry twice (closed form and cost). A
+  // cache only (results are bit-identical without it); like allocate(), not for
+  // concurrent use of one allocator.
+  mutable double cached_yaw_ = std::numeric_limits<double>::quiet_NaN();
+  mutable double cached_yaw_sin_ = 0.0, cached_yaw_cos_ = 1.0;
   long fallback_count_ = 0;
   long solve_count_ = 0;
   detail::SlsqpWorkspacePtr slsqp_;  // only for AllocationMethod::slsqp

@@ -177,26 +177,44 @@ AttitudeEkf::Matrix6 AttitudeEkf::propagation_jacobian(const Vector6& x, const E
   return propagate_linearised(x, EulerTrig(x.head<3>()), gyro, dt).f;
 }
 
+namespace {
+
+/// sin and cos of roll and pitch: what the accelerometer's model and its Jacobian share
+/// (the update computes them once for both).
+struct TiltTrig {
+  double sf, cf, st, ct;
+  explicit TiltTrig(const Eigen::Matrix<double, 6, 1>& x) {
+    fast_sincos(x(0), sf, cf);
+    fast_sincos(x(1), st, ct);
+  }
+};
+
+Eigen::Vector3d accel_model(const TiltTrig& t, const Eigen::Matrix<double, 6, 1>& x, double gravity,
+                            const Eigen::Vector3d& gyro, const Eigen::Vector3d& body_velocity) {
+  const Eigen::Vector3d u = gyro - x.tail<3>();
+  return gravity * Eigen::Vector3d(-t.st, t.sf * t.ct, t.cf * t.ct) + u.cross(body_velocity);
+}
+
+Eigen::Matrix<double, 3, 6> accel_jacobian(const TiltTrig& t, double gravity,
+                                           const Eigen::Vector3d& body_velocity) {
+  Eigen::Matrix<double, 3, 6> h = Eigen::Matrix<double, 3, 6>::Zero();
+  h.col(0) << 0.0, gravity * t.cf * t.ct, -gravity * t.sf * t.ct;
+  h.col(1) << -gravity * t.ct, -gravity * t.sf * t.st, -gravity * t.cf * t.st;
+  h.rightCols<3>() = skew(body_velocity);
+  return h;
+}
+
+}  // namespace
+
 Eigen::Vector3d AttitudeEkf::accelerometer_model(const Vector6& x, double gravity,
                                                  const Eigen::Vector3d& gyro,
                                                  const Eigen::Vector3d& body_velocity) {
-  double sf, cf, st, ct;
-  fast_sincos(x(0), sf, cf);
-  fast_sincos(x(1), st, ct);
-  const Eigen::Vector3d u = gyro - x.tail<3>();
-  return gravity * Eigen::Vector3d(-st, sf * ct, cf * ct) + u.cross(body_velocity);
+  return accel_model(TiltTrig(x), x, gravity, gyro, body_velocity);
 }
 
 Eigen::Matrix<double, 3, 6> AttitudeEkf::accelerometer_jacobian(const Vector6& x, double gravity,
                                                                 const Eigen::Vector3d& body_velocity) {
-  double sf, cf, st, ct;
-  fast_sincos(x(0), sf, cf);
-  fast_sincos(x(1), st, ct);
-  Eigen::Matrix<double, 3, 6> h = Eigen::Matrix<double, 3, 6>::Zero();
-  h.col(0) << 0.0, gravity * cf * ct, -gravity * sf * ct;
-  h.col(1) << -gravity * ct, -gravity * sf * st, -gravity * cf * st;
-  h.rightCols<3>() = skew(body_velocity);
-  return h;
+  return accel_jacobian(TiltTrig(x), gravity, body_velocity);
 }
 
 void AttitudeEkf::predict(const Eigen::Vector3d& gyro, double dt) {
@@ -259,8 +277,9 @@ bool AttitudeEkf::accelerometer_update(const Eigen::Vector3d& specific_force,
     }
   }
 
-  const Eigen::Matrix<double, 3, 6> h = accelerometer_jacobian(x_, params_.gravity, body_velocity);
-  const Eigen::Vector3d y = f - accelerometer_model(x_, params_.gravity, last_gyro_, body_velocity);
+  const TiltTrig tilt(x_);
+  const Eigen::Matrix<double, 3, 6> h = accel_jacobian(tilt, params_.gravity, body_velocity);
+  const Eigen::Vector3d y = f - accel_model(tilt, x_, params_.gravity, last_gyro_, body_velocity);
   if (body_velocity.isZero(0.0)) {
     // Without a body velocity only the two angle columns h_a = [h_phi h_theta] of H are
     // non-zero, and R = r I: the exact update is then a rank-2 one (header "Covariance").

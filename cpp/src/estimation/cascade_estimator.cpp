@@ -61,7 +61,8 @@ void CascadeEstimator::fill_attitude(const Eigen::Vector3d& accel) {
   const EulerTrig& trig = ekf_.euler_trig();
   estimate_.body_rates = rate_kf_.rate();
   estimate_.euler_rates = trig.euler_rates(rate_kf_.rate());
-  estimate_.euler_accelerations = trig.euler_accelerations(rate_kf_.rate(), rate_kf_.acceleration());
+  estimate_.euler_accelerations =
+      trig.euler_accelerations(rate_kf_.rate(), rate_kf_.acceleration(), estimate_.euler_rates);
   const Eigen::Matrix3d rotation = trig.rotation();
   rotation_ = rotation;
   rotation_euler_ = estimate_.euler;

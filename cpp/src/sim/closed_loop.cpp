@@ -108,9 +108,9 @@ SimulationLog simulate(const Scenario& sc) {
                                            : pass_through->update(x, imu_sample, measured_position);
     // 4. reference and the true lumped disturbances
     const PositionReference ref = next_reference;
-    const Eigen::Vector3d true_euler_rates = true_trig.euler_rates(x.body_rates());
+    const Eigen::Vector3d true_euler_rates = dx.segment<3>(6);  // T(Theta) omega, from the derivative
     const Eigen::Vector3d true_euler_accelerations =
-        true_trig.euler_accelerations(x.body_rates(), dx.segment<3>(9));
+        true_trig.euler_accelerations(x.body_rates(), dx.segment<3>(9), true_euler_rates);
     Vector6d true_disturbance;
     // The thrust realised over the last step acts along the body z axis of the attitude
     // the vehicle actually has, so that is where the nominal model puts it: the lumped

@@ -36,10 +36,15 @@ struct EulerTrig {
   /// T_dot = dT/dphi phi_dot + dT/dtheta theta_dot written out (no numerical difference).
   Eigen::Vector3d euler_accelerations(const Eigen::Vector3d& body_rates,
                                       const Eigen::Vector3d& body_rate_derivatives) const {
+    return euler_accelerations(body_rates, body_rate_derivatives, euler_rates(body_rates));
+  }
+  /// The same, given theta_dot = euler_rates(body_rates) already computed.
+  Eigen::Vector3d euler_accelerations(const Eigen::Vector3d& body_rates,
+                                      const Eigen::Vector3d& body_rate_derivatives,
+                                      const Eigen::Vector3d& theta_dot) const {
     const double q = body_rates.y(), r = body_rates.z();
     const double a = sf * q + cf * r, b = cf * q - sf * r;
     const double tt = st / ct;
-    const Eigen::Vector3d theta_dot = euler_rates(body_rates);
     const Eigen::Vector3d t_dot_omega(theta_dot.x() * tt * b + theta_dot.y() * a / (ct * ct),
                                       -theta_dot.x() * a,
                                       theta_dot.x() * b / ct + theta_dot.y() * a * tt / ct);

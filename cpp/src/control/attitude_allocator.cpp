@@ -98,6 +98,13 @@ double AllocationCost::evaluate(const Eigen::Vector4d& z, Eigen::Vector4d* gradi
   } else {
     fast_sincos(z(2), sp, cp);
   }
+  return evaluate(z, {sf, cf, st, ct, sp, cp}, gradient, hessian, gauss_newton, output);
+}
+
+double AllocationCost::evaluate(const Eigen::Vector4d& z, const AngleTrig& trig, Eigen::Vector4d* gradient,
+                                Eigen::Matrix4d* hessian, Eigen::Matrix4d* gauss_newton,
+                                Eigen::Vector3d* output) const {
+  const double sf = trig.sf, cf = trig.cf, st = trig.st, ct = trig.ct, sp = trig.sp, cp = trig.cp;
   const double inv_m = 1.0 / nominal_mass;
   const double u = z(3) * inv_m;
   // Thrust direction n = body_z() and the products that recur below.
@@ -269,25 +276,43 @@ AllocationResult AttitudeAllocator::bounded_analytical(const AllocationCost& cos
   const double mu_z_g = mu.z() + p.gravity;
   const double c = mu_z_g < p.min_vertical_acceleration ? p.min_vertical_acceleration : mu_z_g;
   const double n = std::sqrt(mu.x() * mu.x() + mu.y() * mu.y() + c * c);
-  const double phi0 = std::asin(clip((sp * mu.x() - cp * mu.y()) / n, -1.0, 1.0));
-  const double theta0 = std::asin(clip((cp * mu.x() + sp * mu.y()) / (n * std::cos(phi0)), -1.0, 1.0));
+  // The angles come from their sines, so their cosines follow without more trigonometry
+  // (|phi0|, |theta0| <= pi/2: cos >= 0).
+  const double sin_phi0 = clip((sp * mu.x() - cp * mu.y()) / n, -1.0, 1.0);
+  const double cos_phi0 = std::sqrt(1.0 - sin_phi0 * sin_phi0);
+  const double sin_theta0 = clip((cp * mu.x() + sp * mu.y()) / (n * cos_phi0), -1.0, 1.0);
+  const double cos_theta0 = std::sqrt(1.0 - sin_theta0 * sin_theta0);
+  const double phi0 = std::asin(sin_phi0);
+  const double theta0 = std::asin(sin_theta0);
   const double phi = clip(phi0, lo(0), hi(0));
   const double theta = clip(theta0, lo(1), hi(1));
+  const bool angles_clipped = phi != phi0 || theta != theta0;
   double thrust = p.nominal_mass * n;
-  if (phi != phi0 || theta != theta0) {
+  if (angles_clipped) {
     // Vertical priority: keep c, give up horizontal acceleration.
     thrust = p.nominal_mass * c / (std::cos(theta) * std::cos(phi));
   }
   thrust = clip(thrust, lo(3), hi(3));
   r.z << phi, theta, psi, thrust;
   // NaN-safe: what the closed form could not compute holds its previous value.
+  bool all_finite = true;
   for (int i = 0; i < 4; ++i) {
-    if (!std::isfinite(r.z(i))) r.z(i) = z_prev_(i);
+    if (!std::isfinite(r.z(i))) {
+      r.z(i) = z_prev_(i);
+      all_finite = false;
+    }
   }
   r.iterations = 0;
   r.converged = true;
   r.solver_code = 0;
-  finish(r, &cost, lo, hi);
+  if (!angles_clipped && all_finite) {
+    // J and B(z) with the sines and cosines above (the usual case: no angle bound acts).
+    r.cost = cost.evaluate(r.z, {sin_phi0, cos_phi0, sin_theta0, cos_theta0, sp, cp}, nullptr, nullptr,
+                           nullptr, &r.mu_applied);
+    finish(r, nullptr, lo, hi);
+  } else {
+    finish(r, &cost, lo, hi);
+  }
   return r;
 }
 

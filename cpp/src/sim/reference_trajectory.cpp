@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "quadrobust/common/fast_sincos.hpp"
 #include "quadrobust/common/validation.hpp"
 
 namespace quadrobust {
@@ -23,7 +24,8 @@ PositionReference evaluate_reference(const ReferenceParams& params, double t) {
   ref.acceleration.setZero();
   if (params.kind == ReferenceKind::helix) {
     const double w = params.angular_rate, r = params.radius;
-    const double c = std::cos(w * t), s = std::sin(w * t);
+    double s, c;
+    fast_sincos(w * t, s, c);  // the closed loop evaluates this every step
     ref.position += Eigen::Vector3d(r * c, r * s, params.climb_rate * t);
     ref.velocity << -r * w * s, r * w * c, params.climb_rate;
     ref.acceleration << -r * w * w * c, -r * w * w * s, 0.0;

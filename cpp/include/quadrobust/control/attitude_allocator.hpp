@@ -223,6 +223,14 @@ struct AllocationCost {
   double evaluate(const Eigen::Vector4d& z, Eigen::Vector4d* gradient = nullptr,
                   Eigen::Matrix4d* hessian = nullptr, Eigen::Matrix4d* gauss_newton = nullptr,
                   Eigen::Vector3d* output = nullptr) const;
+  /// sin and cos of phi, theta and psi.
+  struct AngleTrig {
+    double sf, cf, st, ct, sp, cp;
+  };
+  /// The same with the sines and cosines of z's angles given (the closed form has them
+  /// from its construction).
+  double evaluate(const Eigen::Vector4d& z, const AngleTrig& trig, Eigen::Vector4d* gradient,
+                  Eigen::Matrix4d* hessian, Eigen::Matrix4d* gauss_newton, Eigen::Vector3d* output) const;
 };
 
 struct SlsqpWorkspace;  // the nlopt::opt and its buffers (attitude_allocator_slsqp.cpp)

@@ -263,6 +263,35 @@ TEST(AttitudeAllocator, EqualsTheClosedFormWhenNoBoundIsActive) {
   }
 }
 
+// The closed form reports J and B(z) from the sines it builds its angles from (no
+// trigonometry of its own); they must be those of its z, bound acting or not.
+TEST(AttitudeAllocator, ClosedFormCostAndOutputAreThoseOfItsSolution) {
+  const AttitudeAllocatorParams p = params_for(AllocationMethod::analytical);
+  AttitudeAllocator a(p, 1.0);  // a 1 s step: the rate box is wider than the tilt bounds
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  double worst_cost = 0.0, worst_output = 0.0;
+  int clipped = 0;
+  for (int k = 0; k < 2000; ++k) {
+    // Up to 12 m/s^2 sideways: beyond the 30 deg tilt bound in most of the samples.
+    const Eigen::Vector3d mu(12.0 * u(rng), 12.0 * u(rng), 4.0 * u(rng));
+    const double psi_ref = 3.0 * u(rng);
+    const AllocationResult r = a.analytical(mu, psi_ref);
+    const AllocationCost c{mu, psi_ref, p.yaw_weight, p.nominal_mass, p.gravity};
+    Eigen::Vector3d output;
+    const double j = c.evaluate(r.z, nullptr, nullptr, nullptr, &output);
+    worst_cost = std::max(worst_cost, std::abs(j - r.cost) / (1.0 + j));
+    worst_output = std::max(worst_output, (output - r.mu_applied).cwiseAbs().maxCoeff());
+    clipped += r.bound_active;
+  }
+  std::cout << "[ figures  ] closed form vs fresh evaluation: max |dJ|/(1+J) " << worst_cost
+            << ", max |dB| " << worst_output << " m/s^2 (" << clipped << " of 2000 bounded)\n";
+  EXPECT_GT(clipped, 100);   // the path with a bound acting, and
+  EXPECT_LT(clipped, 1950);  // the one without (the sines' trigonometry) both ran
+  EXPECT_LT(worst_cost, 1e-13);
+  EXPECT_LT(worst_output, 1e-13);
+}
+
 TEST(AttitudeAllocator, ExactFitStopCertifiesAReachableCommand) {
   // J >= 0, so J(z) <= 1/2 (tolerance / m_n)^2 makes z a global minimiser to tolerance.
   // From the closed-form start that holds at once for a reachable command: fast returns

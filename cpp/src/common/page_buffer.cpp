@@ -18,9 +18,10 @@ constexpr std::size_t kSmallPage = 4096;
 constexpr std::size_t kCacheLine = 64;
 
 #if defined(__linux__) && defined(MAP_ANONYMOUS)
-/// Blocks up to this size are worth keeping for the next request: a log of ~7 simulated
-/// minutes at 1 kHz. Longer logs are returned to the system at once.
-constexpr std::size_t kLargestSpare = std::size_t{256} << 20;
+/// Blocks up to this size are kept for the next request: a log of ~110 simulated seconds
+/// at 1 kHz, so a pool of worker threads holds at most 64 MiB each between runs. Longer
+/// logs are rarer and dearer to hold, and go back to the system at once.
+constexpr std::size_t kLargestSpare = std::size_t{64} << 20;
 
 /// The last mapped block this thread released, kept mapped (pages and huge pages
 /// intact) for its next request that fits: a sweep of runs then maps and zeroes its log

@@ -10,33 +10,32 @@ namespace quadrobust {
 
 namespace {
 
-/// Calls f(series of log 1, series of log 2, ...) for every per-step series, in the
-/// order they are laid out in a log's block, so bind() and the block's size cannot
-/// disagree about which series exist.
-template <typename F, typename... Logs>
-void for_each_series(F&& f, Logs&... logs) {
-  f(logs.time...);
-  f(logs.position...);
-  f(logs.reference_position...);
-  f(logs.velocity...);
-  f(logs.reference_velocity...);
-  f(logs.euler...);
-  f(logs.euler_reference...);
-  f(logs.body_rates...);
-  f(logs.euler_accelerations...);
-  f(logs.euler_estimate...);
-  f(logs.euler_rate_estimate...);
-  f(logs.euler_acceleration_estimate...);
-  f(logs.gyro_bias_estimate...);
-  f(logs.controls...);
-  f(logs.rotor_speeds...);
-  f(logs.disturbance...);
-  f(logs.disturbance_estimate...);
-  f(logs.attitude_covariance...);
-  f(logs.rate_covariance...);
-  f(logs.attitude_command...);
-  f(logs.allocation_iterations...);
-  f(logs.status...);
+/// Calls f(series) for every per-step series of the log, in the order they are laid out
+/// in its block, so bind() and the block's size cannot disagree about which series exist.
+template <typename F>
+void for_each_series(SimulationLog& log, F&& f) {
+  f(log.time);
+  f(log.position);
+  f(log.reference_position);
+  f(log.velocity);
+  f(log.reference_velocity);
+  f(log.euler);
+  f(log.euler_reference);
+  f(log.body_rates);
+  f(log.euler_accelerations);
+  f(log.euler_estimate);
+  f(log.euler_rate_estimate);
+  f(log.euler_acceleration_estimate);
+  f(log.gyro_bias_estimate);
+  f(log.controls);
+  f(log.rotor_speeds);
+  f(log.disturbance);
+  f(log.disturbance_estimate);
+  f(log.attitude_covariance);
+  f(log.rate_covariance);
+  f(log.attitude_command);
+  f(log.allocation_iterations);
+  f(log.status);
 }
 
 /// Each series starts on a cache line of its own.
@@ -53,7 +52,7 @@ std::size_t series_bytes(long capacity) {
 void SimulationLog::bind(long capacity, long rows) {
   char* const base = static_cast<char*>(buffer_.data());
   std::size_t offset = 0;
-  for_each_series([&](auto& series) {
+  for_each_series(*this, [&](auto& series) {
     using Series = std::decay_t<decltype(series)>;
     using Scalar = typename Series::Scalar;
     Scalar* const data = base == nullptr ? nullptr : reinterpret_cast<Scalar*>(base + offset);
@@ -64,14 +63,13 @@ void SimulationLog::bind(long capacity, long rows) {
       new (&series) Series(data, rows, Series::ColsAtCompileTime);
     }
     offset += series_bytes<Series>(capacity);
-  }, *this);
+  });
 }
 
 std::size_t SimulationLog::block_bytes(long capacity) {
   std::size_t bytes = 0;
   SimulationLog layout;  // empty: only the series' types are read
-  for_each_series([&](auto& series) { bytes += series_bytes<std::decay_t<decltype(series)>>(capacity); },
-                  layout);
+  for_each_series(layout, [&](auto& series) { bytes += series_bytes<std::decay_t<decltype(series)>>(capacity); });
   return bytes;
 }
 

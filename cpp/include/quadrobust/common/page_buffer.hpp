@@ -11,7 +11,7 @@
 //    /sys/kernel/mm/transparent_hugepage/enabled) ~6 huge pages back it instead of
 //    ~3000 small ones,
 //  - pre-faulted in one madvise(MADV_POPULATE_WRITE) call, so the loop never faults,
-//  - on release kept by its thread (one block per thread, up to 256 MiB) for that
+//  - on release kept by its thread (one block per thread, up to 64 MiB) for that
 //    thread's next request that fits, so a sweep of runs maps its log once.
 // Smaller blocks come from the heap. Where any of this is unavailable (no THP,
 // Linux < 5.14, not Linux) the block is ordinary memory: only the timing differs,

@@ -276,14 +276,15 @@ AllocationResult AttitudeAllocator::bounded_analytical(const AllocationCost& cos
   const double mu_z_g = mu.z() + p.gravity;
   const double c = mu_z_g < p.min_vertical_acceleration ? p.min_vertical_acceleration : mu_z_g;
   const double n = std::sqrt(mu.x() * mu.x() + mu.y() * mu.y() + c * c);
-  // The angles come from their sines, so their cosines follow without more trigonometry
-  // (|phi0|, |theta0| <= pi/2: cos >= 0).
+  // The angles come from their sines, so J and B(z) below need no trigonometry of their
+  // own: sin phi0, cos phi0 (needed for theta0 anyway), sin theta0, and cos theta0 =
+  // sqrt(1 - sin^2) (|theta0| <= pi/2). The angles themselves are computed as always.
   const double sin_phi0 = clip((sp * mu.x() - cp * mu.y()) / n, -1.0, 1.0);
-  const double cos_phi0 = std::sqrt(1.0 - sin_phi0 * sin_phi0);
-  const double sin_theta0 = clip((cp * mu.x() + sp * mu.y()) / (n * cos_phi0), -1.0, 1.0);
-  const double cos_theta0 = std::sqrt(1.0 - sin_theta0 * sin_theta0);
   const double phi0 = std::asin(sin_phi0);
+  const double cos_phi0 = std::cos(phi0);
+  const double sin_theta0 = clip((cp * mu.x() + sp * mu.y()) / (n * cos_phi0), -1.0, 1.0);
   const double theta0 = std::asin(sin_theta0);
+  const double cos_theta0 = std::sqrt(1.0 - sin_theta0 * sin_theta0);
   const double phi = clip(phi0, lo(0), hi(0));
   const double theta = clip(theta0, lo(1), hi(1));
   const bool angles_clipped = phi != phi0 || theta != theta0;

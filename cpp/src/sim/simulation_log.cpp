@@ -3,6 +3,8 @@
 #include <cstddef>
 #include <cstring>
 #include <new>
+#include <stdexcept>
+#include <string>
 #include <type_traits>
 #include <utility>
 
@@ -74,7 +76,9 @@ std::size_t SimulationLog::block_bytes(long capacity) {
 }
 
 void SimulationLog::allocate(long n) {
-  if (n < 0) n = 0;
+  if (n < 0) {
+    throw std::invalid_argument("SimulationLog.allocate: n is " + std::to_string(n) + "; it must be >= 0");
+  }
   buffer_ = PageBuffer(block_bytes(n));
   capacity_ = n;
   bind(n, n);

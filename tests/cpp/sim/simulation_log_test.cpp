@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <stdexcept>
 #include <utility>
 
 namespace quadrobust {
@@ -48,6 +49,13 @@ TEST(SimulationLog, AllocateGivesSeriesOfNRowsThatDoNotOverlap) {
   EXPECT_EQ(log.allocation_iterations.minCoeff(), 7);
   EXPECT_EQ(log.status.maxCoeff(), 8);
   EXPECT_EQ(log.reference_position.minCoeff(), 9.0);
+}
+
+TEST(SimulationLog, NegativeRowCountIsRejected) {
+  SimulationLog log;
+  EXPECT_THROW(log.allocate(-1), std::invalid_argument);
+  log.allocate(0);
+  EXPECT_EQ(log.rows(), 0);
 }
 
 TEST(SimulationLog, TruncateKeepsTheFilledRows) {

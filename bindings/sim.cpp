@@ -4,6 +4,8 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <memory>
+#include <optional>
 #include <type_traits>
 
 #include "enum_binding.hpp"
@@ -22,6 +24,26 @@ namespace py = pybind11;
 namespace {
 
 const char* const kMetricKeys[6] = {"x", "y", "z", "phi", "theta", "psi"};
+
+/// What the interrupt poll of simulate() leaves behind: the Python error a signal handler
+/// raised (KeyboardInterrupt for Ctrl-C), to be raised once the run has returned.
+struct SignalPoll {
+  std::unique_ptr<py::error_already_set> error;
+};
+
+bool poll_python_signals(void* context) {
+  py::gil_scoped_acquire gil;
+  if (PyErr_CheckSignals() == 0) return false;
+  static_cast<SignalPoll*>(context)->error = std::make_unique<py::error_already_set>();
+  return true;
+}
+
+/// The ident of Python's main thread (the only one whose runs take signals).
+unsigned long main_thread_ident() {
+  static const unsigned long ident =
+      py::module_::import("threading").attr("main_thread")().attr("ident").cast<unsigned long>();
+  return ident;
+}
 
 py::dict metric_map(const std::array<double, 6>& values) {
   py::dict d;
@@ -157,13 +179,24 @@ void define_sim(py::module_& m) {
       .field("max_position_error", &Scenario::max_position_error,
              "|p - p_ref| beyond this ends the run as diverged [m]")
       .field("max_tilt", &Scenario::max_tilt, "|roll| or |pitch| beyond this ends the run as diverged [rad]")
+      .field("log_every", &Scenario::log_every,
+             "keep the log rows of every log_every-th step (k = 0, log_every, ...); the metrics still "
+             "use every step")
+      .field("log_series", &Scenario::log_series,
+             "False: keep metrics only, no series (memory independent of the duration)")
+      .field("metrics_window_start", &Scenario::metrics_window_start,
+             "the run's metrics (computed in the loop on every step) cover t >= this [s]")
+      .field("max_log_megabytes", &Scenario::max_log_megabytes,
+             "a log larger than this [MiB] is refused before the run (use log_every or log_series)")
       .finish()
       .def_static("hover", &Scenario::hover, "Thesis section 8.2.1 hover preset (README lists every number).")
       .def_static("helix", &Scenario::helix, "Thesis section 8.2.2 helix preset.")
       .def_static("helix_af", &Scenario::helix_af,
                   "Thesis section 8.1 helix preset: EKF + KF cascade, SLSQP reference angles, "
                   "nested loops with acceleration feedback (Tables 8.2-8.3).")
-      .def("steps", &Scenario::steps, "Number of control steps, round(duration / dt).");
+      .def("steps", &Scenario::steps, "Number of control steps, round(duration / dt).")
+      .def("log_rows", &Scenario::log_rows, "Rows the log will keep (0 with log_series False).")
+      .def("log_bytes", &Scenario::log_bytes, "Bytes the log's series will take.");
   enum_property(scenario, "estimator_kind", &Scenario::estimator_kind, "'pass_through' or 'cascade'",
                 estimator_kind);
   enum_property(scenario, "attitude_controller", &Scenario::attitude_controller,
@@ -182,7 +215,7 @@ void define_sim(py::module_& m) {
       .def_readonly("xy_hull_area", &RunMetrics::xy_hull_area, "convex hull of the X-Y track [m^2]")
       .def_readonly("xy_ellipse_area", &RunMetrics::xy_ellipse_area, "95 % covariance ellipse [m^2]")
       .def_readonly("window_start", &RunMetrics::window_start, "first time included [s]")
-      .def_readonly("samples", &RunMetrics::samples, "rows in the window")
+      .def_readonly("samples", &RunMetrics::samples, "control steps in the window")
       .def("__repr__", [](const RunMetrics& r) {
         std::string out = "RunMetrics(rms={";
         for (int i = 0; i < 6; ++i) {
@@ -205,15 +238,32 @@ void define_sim(py::module_& m) {
         doc);
   });
   log_class
-      .def_readonly("steps", &SimulationLog::steps, "steps completed")
+      .def_readonly("steps", &SimulationLog::steps,
+                    "control steps completed (the series may keep fewer rows: log_every)")
+      .def_readonly("log_every", &SimulationLog::log_every,
+                    "the rows are the steps k with k % log_every == 0")
+      .def_readonly("dt", &SimulationLog::dt, "control period of the run [s]")
+      .def_readonly("hover_reference", &SimulationLog::hover_reference,
+                    "the reference was a hover point (the X-Y areas are defined)")
+      .def_readonly("interrupted", &SimulationLog::interrupted,
+                    "True if the run was stopped by an interrupt request (Ctrl-C)")
       .def_readonly("diverged", &SimulationLog::diverged, "True if the run stopped early")
       .def_readonly("divergence_time", &SimulationLog::divergence_time, "when it diverged [s]")
       .def_readonly("message", &SimulationLog::message, "'ok' or why the run stopped")
       .def_readonly("wall_seconds", &SimulationLog::wall_seconds, "time the run took [s]")
       .def_readonly("allocation_fallbacks", &SimulationLog::allocation_fallbacks,
                     "steps on which the attitude optimiser failed and the bounded analytical solution flew")
-      .def("metrics", &compute_metrics, py::arg("window_start") = kDefaultMetricsStart,
-           "RunMetrics over t >= window_start (default 5 s: leaves out the start-up transient).")
+      .def(
+          "metrics",
+          [](const SimulationLog& log, std::optional<double> window_start) {
+            if (!window_start || *window_start == log.metrics.window_start) return run_metrics(log);
+            return compute_metrics(log, *window_start);
+          },
+          py::arg("window_start") = py::none(),
+          "RunMetrics of the run: by default over its own window (Scenario.metrics_window_start, "
+          "computed in the loop on every step, whatever the log keeps); another window_start [s] "
+          "recomputes them from the rows, which needs a full-rate log (log_every = 1). Raises "
+          "ValueError if the window holds no step.")
       .def(py::pickle(
           [](const SimulationLog& log) {
             py::dict d;
@@ -256,8 +306,32 @@ void define_sim(py::module_& m) {
             return log;
           }));
 
-  m.def("simulate", &simulate, py::arg("scenario"), py::call_guard<py::gil_scoped_release>(),
-        "Run the scenario to its end (or to divergence) entirely in C++, GIL released.");
+  m.def(
+      "simulate",
+      [](const Scenario& scenario) {
+        // Ctrl-C: on the main thread the loop polls Python's signal handlers every few
+        // thousand steps (taking the GIL for that moment only); worker threads get no
+        // signals in Python, so their runs are not polled.
+        SignalPoll signals;
+        InterruptPoll interrupt;
+        if (PyThread_get_thread_ident() == main_thread_ident()) {
+          interrupt.poll = &poll_python_signals;
+          interrupt.context = &signals;
+        }
+        SimulationLog log;
+        {
+          py::gil_scoped_release release;
+          log = simulate(scenario, interrupt);
+        }
+        if (signals.error) {
+          signals.error->restore();  // KeyboardInterrupt (or what the handler raised)
+          throw py::error_already_set();
+        }
+        return log;
+      },
+      py::arg("scenario"),
+      "Run the scenario to its end (or to divergence) entirely in C++, GIL released. Ctrl-C "
+      "stops a run on the main thread within a few thousand steps (KeyboardInterrupt).");
   m.def("convex_hull_area", &convex_hull_area, py::arg("x"), py::arg("y"),
         "Area of the convex hull of the points (x_i, y_i).");
 

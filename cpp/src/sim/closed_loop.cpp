@@ -18,10 +18,11 @@
 #include "quadrobust/model/state_check.hpp"
 #include "quadrobust/observers/acceleration_dob.hpp"
 #include "quadrobust/observers/velocity_dob.hpp"
+#include "quadrobust/sim/metrics_accumulator.hpp"
 
 namespace quadrobust {
 
-SimulationLog simulate(const Scenario& sc) {
+SimulationLog simulate(const Scenario& sc, const InterruptPoll& interrupt) {
   const auto wall_start = std::chrono::steady_clock::now();
   sc.validate();
   const double dt = sc.dt;
@@ -86,7 +87,15 @@ SimulationLog simulate(const Scenario& sc) {
   input.rotor_speed_command = mixer.allocate(applied_controls).rotor_speeds;
 
   SimulationLog log;
-  log.allocate(n);
+  log.allocate(sc.log_rows());
+  log.log_every = sc.log_every;
+  log.dt = dt;
+  log.hover_reference = sc.reference.kind == ReferenceKind::hover;
+  // The metrics of the run's window on every step, whatever the log keeps.
+  MetricsAccumulator metrics(sc.metrics_window_start, log.hover_reference);
+  const long log_every = sc.log_every;
+  long next_logged_step = sc.log_series ? 0 : -1;  // -1: no row is ever logged
+  long row = 0;                                     // the next row of the log
   // D(t) on the grid of RK4 stage times, spacing h/2 = dt / (2 substeps).
   const double half_stage = dt / (2.0 * sc.substeps);
   PeriodicSampler periodic(sc.periodic, half_stage);
@@ -176,37 +185,43 @@ SimulationLog simulate(const Scenario& sc) {
     applied_specific_thrust = applied_controls(0) / nominal_mass;
     input.rotor_speed_command = mix.rotor_speeds;
 
-    log.time(k) = t;
-    log.position.row(k) = x.position().transpose();
-    log.reference_position.row(k) = ref.position.transpose();
-    log.velocity.row(k) = x.velocity().transpose();
-    log.reference_velocity.row(k) = ref.velocity.transpose();
-    log.euler.row(k) = x.euler().transpose();
-    log.euler_reference.row(k) = att_ref.angle.transpose();
-    log.body_rates.row(k) = x.body_rates().transpose();
-    log.controls.row(k) = applied_controls.transpose();
-    log.rotor_speeds.row(k) = mix.rotor_speeds.transpose();
-    log.disturbance.row(k) = true_disturbance.transpose();
-    log.disturbance_estimate.row(k) = estimate.transpose();
-    log.euler_accelerations.row(k) = true_euler_accelerations.transpose();
-    log.euler_estimate.row(k) = est.euler.transpose();
-    log.euler_rate_estimate.row(k) = est.euler_rates.transpose();
-    log.euler_acceleration_estimate.row(k) = est.euler_accelerations.transpose();
-    if (use_cascade) {
-      log.gyro_bias_estimate.row(k) = cascade->gyro_bias().transpose();
-      log.attitude_covariance.row(k) = cascade->ekf_covariance_diagonal().transpose();
-      log.rate_covariance.row(k) = cascade->rate_covariance_diagonal().transpose();
-    } else {
-      log.gyro_bias_estimate.row(k) = no_bias.transpose();
-      log.attitude_covariance.row(k) = no_covariance.transpose();
-      log.rate_covariance.row(k) = no_covariance.transpose();
+    // the run's metrics on every step; the log's row only on the steps it keeps
+    metrics.add(t, x.position(), ref.position, x.euler(), att_ref.angle);
+    if (k == next_logged_step) {
+      next_logged_step += log_every;
+      const long k_log = row++;
+      log.time(k_log) = t;
+      log.position.row(k_log) = x.position().transpose();
+      log.reference_position.row(k_log) = ref.position.transpose();
+      log.velocity.row(k_log) = x.velocity().transpose();
+      log.reference_velocity.row(k_log) = ref.velocity.transpose();
+      log.euler.row(k_log) = x.euler().transpose();
+      log.euler_reference.row(k_log) = att_ref.angle.transpose();
+      log.body_rates.row(k_log) = x.body_rates().transpose();
+      log.controls.row(k_log) = applied_controls.transpose();
+      log.rotor_speeds.row(k_log) = mix.rotor_speeds.transpose();
+      log.disturbance.row(k_log) = true_disturbance.transpose();
+      log.disturbance_estimate.row(k_log) = estimate.transpose();
+      log.euler_accelerations.row(k_log) = true_euler_accelerations.transpose();
+      log.euler_estimate.row(k_log) = est.euler.transpose();
+      log.euler_rate_estimate.row(k_log) = est.euler_rates.transpose();
+      log.euler_acceleration_estimate.row(k_log) = est.euler_accelerations.transpose();
+      if (use_cascade) {
+        log.gyro_bias_estimate.row(k_log) = cascade->gyro_bias().transpose();
+        log.attitude_covariance.row(k_log) = cascade->ekf_covariance_diagonal().transpose();
+        log.rate_covariance.row(k_log) = cascade->rate_covariance_diagonal().transpose();
+      } else {
+        log.gyro_bias_estimate.row(k_log) = no_bias.transpose();
+        log.attitude_covariance.row(k_log) = no_covariance.transpose();
+        log.rate_covariance.row(k_log) = no_covariance.transpose();
+      }
+      log.attitude_command.row(k_log) = command.transpose();
+      log.allocation_iterations(k_log) = allocation_iterations;
+      log.status(k_log) = (position_saturated ? kStatusPositionSaturated : 0) |
+                          (mix.saturated() ? kStatusRotorClipped : 0) |
+                          (allocation_fell_back ? kStatusAllocationFallback : 0);
     }
-    log.attitude_command.row(k) = command.transpose();
-    log.allocation_iterations(k) = allocation_iterations;
     if (allocation_fell_back) ++log.allocation_fallbacks;
-    log.status(k) = (position_saturated ? kStatusPositionSaturated : 0) |
-                    (mix.saturated() ? kStatusRotorClipped : 0) |
-                    (allocation_fell_back ? kStatusAllocationFallback : 0);
     log.steps = k + 1;
 
     // 10. plant over [t_k, t_k+1]
@@ -245,10 +260,20 @@ SimulationLog simulate(const Scenario& sc) {
       log.divergence_time = t_next;
       log.message = "diverged at t = " + format_value(t_next) + " s (step " +
                     std::to_string(k + 1) + "): " + problem;
-      log.truncate();
+      break;
+    }
+    // A request to stop (Ctrl-C in Python) is polled every few thousand steps, between
+    // steps, so the log stays consistent: it ends at the last completed step.
+    if (interrupt.poll != nullptr && (k + 1) % kInterruptPollSteps == 0 &&
+        interrupt.poll(interrupt.context)) {
+      log.interrupted = true;
+      log.message = "interrupted at t = " + format_value(t_next) + " s (step " +
+                    std::to_string(k + 1) + " of " + std::to_string(n) + ")";
       break;
     }
   }
+  log.truncate(row);
+  log.metrics = metrics.result();
   log.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return log;

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "quadrobust/common/validation.hpp"
+#include "quadrobust/sim/simulation_log.hpp"
 
 namespace quadrobust {
 
@@ -44,15 +45,57 @@ void set_position_bandwidth(PositionControllerParams& params, double bandwidth) 
   params.ki.setConstant(bandwidth * bandwidth * bandwidth);
 }
 
-long Scenario::steps() const { return std::lround(duration / dt); }
+long Scenario::steps() const {
+  const double n = std::round(duration / dt);
+  // Outside the validated range (validate() refuses it) the count is not representable.
+  return n >= 0.0 && n <= static_cast<double>(kMaxSteps) ? static_cast<long>(n) : -1;
+}
+
+long Scenario::log_rows() const {
+  const long n = steps();
+  if (!log_series || n <= 0 || log_every < 1) return 0;
+  return (n + log_every - 1) / log_every;  // k = 0, log_every, ... < n
+}
+
+double Scenario::log_bytes() const {
+  return static_cast<double>(log_rows()) * static_cast<double>(SimulationLog::row_bytes());
+}
 
 void Scenario::validate() const {
   require_positive(kOwner, "duration", duration);
-  require_positive(kOwner, "dt", dt);
+  // A control period outside [1 us, 50 ms] is no quadrotor's: at 1 MHz a second of flight
+  // is a million steps of nothing new, and below 20 Hz the attitude loops (tens of rad/s)
+  // cannot be sampled at all.
+  require_in_range(kOwner, "dt", dt, kMinDt, kMaxDt);
   if (!(duration >= dt)) {
     throw_invalid_field(kOwner, "duration", duration, "be >= dt (" + format_value(dt) + " s)");
   }
-  if (substeps < 1) throw_invalid_field(kOwner, "substeps", substeps, "be >= 1");
+  if (!(duration / dt <= static_cast<double>(kMaxSteps))) {
+    throw_invalid_field(kOwner, "duration", duration,
+                        "be at most " + format_value(static_cast<double>(kMaxSteps)) +
+                            " steps of dt (" + format_value(dt) + " s), i.e. " +
+                            format_value(static_cast<double>(kMaxSteps) * dt) +
+                            " s: longer runs take hours of compute (split them)");
+  }
+  // RK4's error falls as h^4: at h = dt/100 (10 us at 1 kHz) it is far below round-off for
+  // this plant, so more substeps only cost time (and 2 substeps + 1 stage samples a step).
+  if (substeps < 1 || substeps > kMaxSubsteps) {
+    throw_invalid_field(kOwner, "substeps", substeps,
+                        "be within [1, " + std::to_string(kMaxSubsteps) + "]");
+  }
+  if (log_every < 1) throw_invalid_field(kOwner, "log_every", log_every, "be >= 1");
+  require_nonnegative(kOwner, "metrics_window_start", metrics_window_start);
+  require_positive(kOwner, "max_log_megabytes", max_log_megabytes);
+  const double megabytes = log_bytes() / (1024.0 * 1024.0);
+  if (megabytes > max_log_megabytes) {
+    throw std::invalid_argument(
+        std::string(kOwner) + ": the log of " + format_value(static_cast<double>(log_rows())) +
+        " rows (duration " + format_value(duration) + " s / dt " + format_value(dt) +
+        " s, every " + std::to_string(log_every) + " step(s)) needs " + format_value(megabytes) +
+        " MiB, more than Scenario.max_log_megabytes (" + format_value(max_log_megabytes) +
+        " MiB): keep every k-th step (Scenario.log_every = k), keep metrics only "
+        "(Scenario.log_series = False), or raise the limit");
+  }
   require_positive(kOwner, "max_position_error", max_position_error);
   if (!(max_tilt > 0.0 && max_tilt < 0.5 * M_PI)) {
     throw_invalid_field(kOwner, "max_tilt", max_tilt, "be within (0, pi/2)");

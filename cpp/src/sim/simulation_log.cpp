@@ -2,6 +2,8 @@
 
 #include <cstddef>
 #include <cstring>
+#include <limits>
+#include <algorithm>
 #include <new>
 #include <stdexcept>
 #include <string>
@@ -68,6 +70,26 @@ void SimulationLog::bind(long capacity, long rows) {
   });
 }
 
+std::size_t SimulationLog::row_bytes() {
+  std::size_t bytes = 0;
+  SimulationLog layout;  // empty: only the series' types are read
+  for_each_series(layout, [&](auto& series) {
+    using Series = std::decay_t<decltype(series)>;
+    bytes += sizeof(typename Series::Scalar) * static_cast<std::size_t>(Series::ColsAtCompileTime);
+  });
+  return bytes;
+}
+
+long SimulationLog::max_rows() {
+  // Each series adds at most 63 bytes of padding; keep the block's size, and every
+  // series' offset within it, far from wrapping a size_t or a pointer (a quarter of the
+  // address range). A real limit on memory comes first: Scenario::validate bounds the
+  // log by Scenario.max_log_megabytes.
+  const std::size_t limit = std::numeric_limits<std::size_t>::max() / 4 - 64 * 64;
+  return static_cast<long>(std::min<std::size_t>(limit / row_bytes(),
+                                                 static_cast<std::size_t>(std::numeric_limits<long>::max())));
+}
+
 std::size_t SimulationLog::block_bytes(long capacity) {
   std::size_t bytes = 0;
   SimulationLog layout;  // empty: only the series' types are read
@@ -79,16 +101,32 @@ void SimulationLog::allocate(long n) {
   if (n < 0) {
     throw std::invalid_argument("SimulationLog.allocate: n is " + std::to_string(n) + "; it must be >= 0");
   }
+  if (n > max_rows()) {
+    throw std::invalid_argument("SimulationLog.allocate: n is " + std::to_string(n) +
+                                "; it must be <= " + std::to_string(max_rows()) +
+                                " (the block's size in bytes would overflow)");
+  }
   buffer_ = PageBuffer(block_bytes(n));
   capacity_ = n;
   bind(n, n);
   steps = 0;
 }
 
-void SimulationLog::truncate() { bind(capacity_, steps); }
+void SimulationLog::truncate(long rows) {
+  if (rows < 0 || rows > capacity_) {
+    throw std::invalid_argument("SimulationLog.truncate: rows is " + std::to_string(rows) +
+                                "; it must be within [0, " + std::to_string(capacity_) + "]");
+  }
+  bind(capacity_, rows);
+}
 
 void SimulationLog::copy_outcome(const SimulationLog& other) {
   steps = other.steps;
+  log_every = other.log_every;
+  dt = other.dt;
+  hover_reference = other.hover_reference;
+  metrics = other.metrics;
+  interrupted = other.interrupted;
   diverged = other.diverged;
   divergence_time = other.divergence_time;
   message = other.message;

@@ -61,7 +61,7 @@ TEST(SimulationLog, NegativeRowCountIsRejected) {
 TEST(SimulationLog, TruncateKeepsTheFilledRows) {
   SimulationLog log = filled_log(100);
   log.steps = 40;
-  log.truncate();
+  log.truncate(log.steps);
   EXPECT_EQ(log.rows(), 40);
   EXPECT_EQ(log.position.rows(), 40);
   EXPECT_EQ(log.position(39, 2), 3.0 * 39);
@@ -71,7 +71,7 @@ TEST(SimulationLog, TruncateKeepsTheFilledRows) {
 TEST(SimulationLog, CopiesAreDeepAndMovesHandTheBlockOver) {
   SimulationLog original = filled_log(3000);
   original.steps = 2500;
-  original.truncate();
+  original.truncate(original.steps);
   SimulationLog copy = original;
   EXPECT_NE(copy.position.data(), original.position.data());
   EXPECT_EQ(copy.rows(), 2500);

@@ -32,8 +32,20 @@
 
 namespace quadrobust {
 
-/// Runs the scenario to the end or to divergence (then the log ends there, with
-/// diverged = true and the reason). Throws std::invalid_argument for a bad scenario.
-SimulationLog simulate(const Scenario& scenario);
+/// A way to stop a run from outside (the Python binding's Ctrl-C): `poll(context)` is
+/// called every kInterruptPollSteps steps, between steps; when it returns true the run
+/// ends there with SimulationLog::interrupted set. A null poll is never called.
+struct InterruptPoll {
+  bool (*poll)(void* context) = nullptr;
+  void* context = nullptr;
+};
+/// ~4 ms of a 1 kHz run at 1 M steps/s: prompt for a person, free for the loop.
+inline constexpr long kInterruptPollSteps = 4096;
+
+/// Runs the scenario to the end, to divergence (then the log ends there, with
+/// diverged = true and the reason) or to an interrupt. Throws std::invalid_argument for
+/// a bad scenario. The log keeps what Scenario.log_every / log_series say; its metrics
+/// (SimulationLog::metrics) are computed over every step.
+SimulationLog simulate(const Scenario& scenario, const InterruptPoll& interrupt = {});
 
 }  // namespace quadrobust

@@ -5,33 +5,33 @@
 //
 // Errors are reference minus truth (eq 7.3, 7.13); the attitude reference is the
 // filtered reference the attitude controller tracks; the yaw error is wrapped to
-// (-180, 180] deg. The thesis quotes the hover area in m^2 without a definition; we
+// [-180, 180] deg. The thesis quotes the hover area in m^2 without a definition; we
 // report the area of the convex hull of the X-Y track in the window (the region the
 // vehicle actually visited) and, less sensitive to single excursions, the area of
-// the 95 % covariance ellipse, pi * 5.991 * sqrt(det cov(X, Y)).
+// the 95 % covariance ellipse, pi * 5.991 * sqrt(det cov(X, Y)). Both are defined for
+// hover runs only (NaN for a tracking reference: the area of a helix means nothing).
+//
+// The closed loop computes the metrics of its own window (Scenario.metrics_window_start)
+// on the full-rate signals while it runs (MetricsAccumulator), whatever part of the log
+// it keeps; compute_metrics() recomputes them from a full-rate log for another window.
 
-#include <array>
+#include <Eigen/Core>
 
+#include "quadrobust/sim/run_metrics.hpp"
 #include "quadrobust/sim/simulation_log.hpp"
 
 namespace quadrobust {
 
-struct RunMetrics {
-  std::array<double, 6> rms{};  ///< x, y, z [m], phi, theta, psi [deg]
-  std::array<double, 6> max{};  ///< same order and units
-  double xy_hull_area = 0.0;     ///< [m^2] convex hull of the X-Y track in the window
-  double xy_ellipse_area = 0.0;  ///< [m^2] 95 % covariance ellipse of the X-Y track
-  double window_start = 0.0;     ///< [s] first time included
-  long samples = 0;              ///< rows in the window
-};
-
-/// Default start of the metrics window [s]: leaves out the start-up transient.
-inline constexpr double kDefaultMetricsStart = 5.0;
-
-/// Metrics over t >= window_start. Throws std::invalid_argument if the window is empty.
+/// Metrics over t >= window_start from the log's rows. Throws std::invalid_argument if
+/// the window is empty or the log does not keep every step (decimated or metrics-only).
 RunMetrics compute_metrics(const SimulationLog& log, double window_start = kDefaultMetricsStart);
 
-/// Area of the convex hull of points (x_i, y_i) [same units squared].
+/// The metrics the closed loop computed over its own window (SimulationLog::metrics).
+/// Throws std::invalid_argument if no step fell in that window.
+RunMetrics run_metrics(const SimulationLog& log);
+
+/// Area of the convex hull of points (x_i, y_i) [same units squared]. Throws
+/// std::invalid_argument if x and y differ in length or a point is not finite.
 double convex_hull_area(const Eigen::Ref<const Eigen::VectorXd>& x,
                         const Eigen::Ref<const Eigen::VectorXd>& y);
 

@@ -30,6 +30,7 @@
 #include "quadrobust/sensors/imu.hpp"
 #include "quadrobust/sensors/position_sensor.hpp"
 #include "quadrobust/sim/reference_trajectory.hpp"
+#include "quadrobust/sim/run_metrics.hpp"
 
 namespace quadrobust {
 
@@ -84,12 +85,28 @@ struct Scenario {
   DobSettings position_dob{};            ///< acceleration-based DOB (eq 7.9-7.11)
   DobSettings attitude_dob{};            ///< velocity-based DOB (eq 7.24-7.26)
   ReferenceParams reference{};
-  double duration = 20.0;                ///< [s] > 0
-  double dt = 1e-3;                      ///< control period [s] > 0
-  int substeps = 1;                      ///< RK4 steps per control period, >= 1
+  double duration = 20.0;                ///< [s] > 0, at most kMaxSteps steps
+  double dt = 1e-3;                      ///< control period [s], in [kMinDt, kMaxDt]
+  int substeps = 1;                      ///< RK4 steps per control period, 1 .. kMaxSubsteps
   std::uint64_t seed = 1;                ///< one seed; every component derives its own stream
   double max_position_error = 50.0;      ///< [m] a larger |p - p_ref| ends the run as diverged
   double max_tilt = 1.4;                 ///< [rad] a larger |roll| or |pitch| ends the run as diverged
+  /// What the log keeps. The metrics (RMS/max errors, hover areas) are computed in the
+  /// loop on every step over t >= metrics_window_start, whatever is kept.
+  int log_every = 1;                     ///< keep the rows of steps k = 0, log_every, 2 log_every, ... (>= 1)
+  bool log_series = true;                ///< false: metrics only, no series (memory independent of duration)
+  double metrics_window_start = kDefaultMetricsStart;  ///< [s] >= 0: leaves out the start-up transient
+  double max_log_megabytes = 4096.0;     ///< [MiB] > 0: a longer log is refused before it is allocated
+
+  /// Bounds of duration, dt and substeps, and why (scenario.cpp).
+  static constexpr double kMinDt = 1e-6;       ///< [s] 1 MHz: beyond any flight controller's rate
+  static constexpr double kMaxDt = 0.05;       ///< [s] 20 Hz: slower than any attitude loop can fly
+  static constexpr long kMaxSteps = 10'000'000'000;  ///< ~3 h of compute at 1 M steps/s
+  static constexpr int kMaxSubsteps = 100;     ///< RK4 at dt/100 is converged to round-off here
+
+  /// Rows the log will hold (0 without series) and its size in bytes.
+  long log_rows() const;
+  double log_bytes() const;
 
   /// Throws std::invalid_argument naming the first bad field (nested: "Scenario.dt",
   /// or the component's own message, e.g. "QFilterParams.bandwidth (-3) must ...").

@@ -1,6 +1,9 @@
 #pragma once
-// Per-step record of a closed-loop run: one row per control step k at t_k = k dt,
-// truth and estimate kept apart. Allocated once before the loop, in one block.
+// Per-step record of a closed-loop run: one row per logged control step k at t_k = k dt
+// (every step, or every log_every-th: k = 0, log_every, 2 log_every, ...; or none, when
+// the scenario keeps metrics only), truth and estimate kept apart. Allocated once before
+// the loop, in one block. The run's metrics are computed in the loop on every step,
+// whatever the log keeps.
 
 #include <Eigen/Core>
 #include <cstddef>
@@ -8,6 +11,7 @@
 
 #include "quadrobust/common/eigen_types.hpp"
 #include "quadrobust/common/page_buffer.hpp"
+#include "quadrobust/sim/run_metrics.hpp"
 
 namespace quadrobust {
 
@@ -52,7 +56,12 @@ struct SimulationLog {
   LogSeries<4> attitude_command{nullptr, 0, 4};  ///< (N, 4) allocator output [phi_r, theta_r, psi_r rad, U1 N], before the reference filter
   LogIntVector allocation_iterations{nullptr, 0};  ///< (N) optimiser iterations (0 for the analytical allocation)
   LogIntVector status{nullptr, 0};                 ///< (N) StepStatus bits
-  long steps = 0;                        ///< steps completed (rows filled)
+  long steps = 0;                        ///< control steps completed (rows() may be fewer: log_every)
+  int log_every = 1;                     ///< the rows are the steps k with k % log_every == 0
+  double dt = 0.0;                       ///< control period of the run [s]
+  bool hover_reference = true;           ///< the reference was a hover point (X-Y areas are defined)
+  RunMetrics metrics{};                  ///< computed in the loop over Scenario.metrics_window_start, every step
+  bool interrupted = false;              ///< stopped early by an interrupt request (Ctrl-C), not by the physics
   bool diverged = false;
   double divergence_time = 0.0;          ///< [s] when it diverged
   std::string message = "ok";            ///< why it stopped early, or "ok"
@@ -67,11 +76,16 @@ struct SimulationLog {
   SimulationLog& operator=(SimulationLog&& other) noexcept;
   ~SimulationLog() = default;
 
-  /// n rows in every series, contents unspecified until written; steps = 0.
+  /// n rows in every series, contents unspecified until written; steps = 0. Throws
+  /// std::invalid_argument for n < 0 or a block larger than max_rows() rows.
   void allocate(long n);
-  /// Drops the rows past `steps` (after a divergence).
-  void truncate();
-  /// Rows every series has (n of allocate, or steps after truncate).
+  /// Bytes of log per row (every series, before cache-line padding).
+  static std::size_t row_bytes();
+  /// The most rows a log can address without overflowing its size computation.
+  static long max_rows();
+  /// Keeps the first `rows` rows (after a divergence); rows <= the allocated count.
+  void truncate(long rows);
+  /// Rows every series has (n of allocate, or what truncate kept).
   long rows() const { return time.rows(); }
 
  private:

@@ -24,8 +24,10 @@ void expect_same_metrics(const RunMetrics& a, const RunMetrics& b) {
     EXPECT_EQ(a.rms[i], b.rms[i]) << i;
     EXPECT_EQ(a.max[i], b.max[i]) << i;
   }
-  EXPECT_EQ(a.xy_hull_area, b.xy_hull_area);
-  EXPECT_EQ(a.xy_ellipse_area, b.xy_ellipse_area);
+  // NaN (a tracking run) on both sides counts as equal
+  EXPECT_TRUE(a.xy_hull_area == b.xy_hull_area || (std::isnan(a.xy_hull_area) && std::isnan(b.xy_hull_area)));
+  EXPECT_TRUE(a.xy_ellipse_area == b.xy_ellipse_area ||
+              (std::isnan(a.xy_ellipse_area) && std::isnan(b.xy_ellipse_area)));
   EXPECT_EQ(a.samples, b.samples);
 }
 
@@ -34,11 +36,13 @@ TEST(LogModes, TheLoopsMetricsAreThoseOfItsFullLog) {
     s.duration = 8.0;
     const SimulationLog log = simulate(s);
     ASSERT_FALSE(log.diverged) << log.message;
-    EXPECT_EQ(log.metrics.samples, 3001);  // t = 5.000 .. 8.000 s - dt
+    EXPECT_EQ(log.metrics.samples, 3000);  // t = 5.000 .. 7.999 s
     expect_same_metrics(run_metrics(log), compute_metrics(log, s.metrics_window_start));
     const bool hover = s.reference.kind == ReferenceKind::hover;
     EXPECT_EQ(std::isnan(log.metrics.xy_hull_area), !hover);
-    if (hover) EXPECT_GT(log.metrics.xy_hull_area, 0.0);
+    if (hover) {
+      EXPECT_GT(log.metrics.xy_hull_area, 0.0);
+    }
   }
 }
 

@@ -70,6 +70,55 @@ if(QUADROBUST_BUILD_PYTHON)
   target_include_directories(_core PRIVATE ${PROJECT_SOURCE_DIR}/bindings)
   target_link_libraries(_core PRIVATE quadrobust::core)
   target_compile_options(_core PRIVATE ${QUADROBUST_WARNINGS})
+  # ---- provenance of _core: build_info() in bindings/common.cpp (begin) ----
+  # The compiler, the build type and the git commit of the source checkout (with whether
+  # tracked files differed from it), measured at configure time. Outside a checkout of
+  # this very project (a source tree unpacked inside some other repository included) the
+  # commit is empty and build_info() says None. A commit or checkout moves .git/HEAD or
+  # its reflog, which re-runs the configure step on the next build; the definitions sit
+  # on common.cpp alone, so nothing else recompiles.
+  set(_qr_git_commit "")
+  set(_qr_git_dirty "")
+  find_package(Git QUIET)
+  if(GIT_FOUND)
+    execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --show-toplevel
+                    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} RESULT_VARIABLE _qr_git_rc
+                    OUTPUT_VARIABLE _qr_git_top OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    get_filename_component(_qr_source_real "${PROJECT_SOURCE_DIR}" REALPATH)
+    if(_qr_git_rc EQUAL 0)
+      get_filename_component(_qr_git_top "${_qr_git_top}" REALPATH)
+    endif()
+    if(_qr_git_rc EQUAL 0 AND _qr_git_top STREQUAL _qr_source_real)
+      execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                      OUTPUT_VARIABLE _qr_git_commit OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+      # --no-optional-locks: status must not rewrite the index another git process may hold.
+      execute_process(COMMAND ${GIT_EXECUTABLE} --no-optional-locks status --porcelain
+                              --untracked-files=no
+                      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} RESULT_VARIABLE _qr_status_rc
+                      OUTPUT_VARIABLE _qr_status ERROR_QUIET)
+      if(_qr_status_rc EQUAL 0)
+        if(_qr_status STREQUAL "")
+          set(_qr_git_dirty 0)
+        else()
+          set(_qr_git_dirty 1)
+        endif()
+      endif()
+      execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --absolute-git-dir
+                      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                      OUTPUT_VARIABLE _qr_git_dir OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+      foreach(_qr_file HEAD logs/HEAD)
+        if(EXISTS "${_qr_git_dir}/${_qr_file}")
+          set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${_qr_git_dir}/${_qr_file}")
+        endif()
+      endforeach()
+    endif()
+  endif()
+  set_property(SOURCE ${PROJECT_SOURCE_DIR}/bindings/common.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+               QUADROBUST_GIT_COMMIT="${_qr_git_commit}" QUADROBUST_GIT_DIRTY="${_qr_git_dirty}"
+               QUADROBUST_BUILD_COMPILER_ID="${CMAKE_CXX_COMPILER_ID}"
+               QUADROBUST_BUILD_COMPILER_VERSION="${CMAKE_CXX_COMPILER_VERSION}"
+               QUADROBUST_BUILD_TYPE="$<CONFIG>")
+  # ---- provenance of _core (end) ----
   if(DEFINED SKBUILD)
     install(TARGETS _core LIBRARY DESTINATION quadrobust)
   else()

@@ -5,6 +5,7 @@
 #include <pybind11/pybind11.h>
 
 #include <Eigen/Core>
+#include <cmath>
 #include <initializer_list>
 #include <stdexcept>
 #include <string>
@@ -33,6 +34,33 @@ inline Eigen::Vector3d vec3(const ArrayLike& a, const char* where) {
   return {view(0), view(1), view(2)};
 }
 
+/// repr(value), written so that eval() in the quadrobust namespace gives the value back:
+/// enum members as `Type.member` (Python's own enum repr, `<Type.member: 1>`, is not
+/// code), non-finite floats as float('inf') / float('nan'), numpy floats as plain floats,
+/// lists and tuples item by item. Anything else is its own repr, so a nested params
+/// object prints its own eval-able repr.
+inline std::string eval_repr(py::handle value) {
+  if (PyFloat_Check(value.ptr())) {
+    const double x = PyFloat_AsDouble(value.ptr());
+    if (std::isnan(x)) return "float('nan')";
+    if (std::isinf(x)) return x > 0 ? "float('inf')" : "-float('inf')";
+    return py::repr(py::float_(x)).cast<std::string>();
+  }
+  const py::handle type = py::type::handle_of(value);
+  if (py::hasattr(type, "__members__") && py::hasattr(value, "name")) {
+    return py::str(type.attr("__qualname__")).cast<std::string>() + "." +
+           py::str(value.attr("name")).cast<std::string>();
+  }
+  const bool is_list = PyList_Check(value.ptr());
+  if (is_list || PyTuple_Check(value.ptr())) {
+    std::string out = is_list ? "[" : "(";
+    std::size_t n = 0;
+    for (py::handle item : value) out += (n++ ? ", " : "") + eval_repr(item);
+    return out + (is_list ? "]" : n == 1 ? ",)" : ")");
+  }
+  return py::repr(value).cast<std::string>();
+}
+
 /// "Name(a=[...], b=...)" from the named attributes of a bound object.
 inline std::string repr_fields(const py::object& obj, const char* name,
                                std::initializer_list<const char*> fields) {
@@ -41,7 +69,7 @@ inline std::string repr_fields(const py::object& obj, const char* name,
   for (const char* f : fields) {
     py::object v = obj.attr(f);
     if (py::hasattr(v, "tolist")) v = v.attr("tolist")();
-    out += (first ? "" : ", ") + std::string(f) + "=" + py::repr(v).cast<std::string>();
+    out += (first ? "" : ", ") + std::string(f) + "=" + eval_repr(v);
     first = false;
   }
   return out + ")";

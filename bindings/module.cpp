@@ -3,6 +3,9 @@
 
 #include <pybind11/pybind11.h>
 
+#include "instance_guard.hpp"
+#include "pickle_support.hpp"
+
 namespace py = pybind11;
 
 namespace quadrobust::bindings {
@@ -33,4 +36,8 @@ PYBIND11_MODULE(_core, m) {
   define_nested_attitude(m);
   define_benchmarks(m);
   define_sim(m);
+  // Over every class and function defined above, so nothing needs to opt in: pickling by
+  // every protocol, then refusal of objects that were never initialised.
+  support_every_pickle_protocol(m);
+  guard_uninitialised_objects(m);
 }

@@ -4,7 +4,10 @@
 //     (unknown keywords raise TypeError listing the valid ones; the result is
 //     validated, so a bad value raises ValueError naming the field)
 //   - attribute access per field with its docstring
-//   - readable, eval-able __repr__, __eq__, copy, pickling, to_dict()
+//   - readable __repr__ that eval() in the quadrobust namespace turns back into an equal
+//     object (enums as DobMode.observer, nested params as their own reprs)
+//   - __eq__, copy, pickling, to_dict(), and __setstate__ on a live object (it sets the
+//     given fields, validated; pybind11 alone would ignore it)
 // Field names and docstrings are declared once with .field(...).
 
 #include <pybind11/eigen.h>
@@ -15,6 +18,9 @@
 #include <string>
 #include <type_traits>
 #include <vector>
+
+#include "binding_helpers.hpp"
+#include "instance_guard.hpp"
 
 namespace quadrobust::bindings {
 
@@ -58,7 +64,7 @@ class ParamsClass {
       std::string out = name + "(";
       for (std::size_t i = 0; i < fields->size(); ++i) {
         if (i) out += ", ";
-        out += (*fields)[i] + "=" + py::repr(plain(obj.attr((*fields)[i].c_str()))).cast<std::string>();
+        out += (*fields)[i] + "=" + eval_repr(plain(obj.attr((*fields)[i].c_str())));
       }
       return out + ")";
     });
@@ -83,6 +89,24 @@ class ParamsClass {
                           assign(value, state, *fields, name);
                           return value;
                         }));
+    define_live_setstate(
+        cls_,
+        [fields, name](py::handle self, const py::object& state) {
+          if (!py::isinstance<py::dict>(state)) {
+            throw py::type_error(name + ".__setstate__: the state must be a dict of fields (" +
+                                 join(*fields) + "), not " +
+                                 py::str(py::type::handle_of(state).attr("__name__")).cast<std::string>());
+          }
+          T& live = self.cast<T&>();
+          T updated = live;  // all or nothing: a rejected value leaves the object as it was
+          assign(updated, py::reinterpret_borrow<py::dict>(state), *fields, name);
+          if constexpr (has_validate<T>::value) updated.validate();
+          live = updated;
+        },
+        "Set the fields in `state` (a dict; what __getstate__ returns). On an object made by "
+        "__new__ (what pickle does) it restores the state as saved; on a live object it sets "
+        "the given fields, keeps the others and validates, leaving the object unchanged if a "
+        "value is rejected (unknown field: TypeError; bad value: ValueError).");
     if constexpr (has_validate<T>::value) {
       cls_.def("validate", &T::validate,
                "Raise ValueError naming the first field that is non-finite or out of range.");

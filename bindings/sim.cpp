@@ -51,6 +51,43 @@ py::dict metric_map(const std::array<double, 6>& values) {
   return d;
 }
 
+/// RunMetrics as plain Python values (the log's pickle state) and back.
+py::dict metrics_state(const RunMetrics& m) {
+  py::dict d;
+  d["rms"] = metric_map(m.rms);
+  d["max"] = metric_map(m.max);
+  d["xy_hull_area"] = m.xy_hull_area;
+  d["xy_ellipse_area"] = m.xy_ellipse_area;
+  d["window_start"] = m.window_start;
+  d["samples"] = m.samples;
+  return d;
+}
+
+RunMetrics metrics_from_state(const py::dict& d) {
+  RunMetrics m;
+  for (const char* key : {"rms", "max", "xy_hull_area", "xy_ellipse_area", "window_start", "samples"}) {
+    if (!d.contains(key)) {
+      throw py::value_error(std::string("SimulationLog state: metrics lacks '") + key + "'");
+    }
+  }
+  const auto rms = d["rms"].cast<py::dict>();
+  const auto max = d["max"].cast<py::dict>();
+  for (int i = 0; i < 6; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    if (!rms.contains(kMetricKeys[i]) || !max.contains(kMetricKeys[i])) {
+      throw py::value_error(std::string("SimulationLog state: metrics lacks '") + kMetricKeys[i] + "'");
+    }
+    m.rms[k] = rms[kMetricKeys[i]].cast<double>();
+    m.max[k] = max[kMetricKeys[i]].cast<double>();
+  }
+  m.xy_hull_area = d["xy_hull_area"].cast<double>();
+  m.xy_ellipse_area = d["xy_ellipse_area"].cast<double>();
+  m.window_start = d["window_start"].cast<double>();
+  m.samples = d["samples"].cast<long>();
+  if (m.samples < 0) throw py::value_error("SimulationLog state: metrics.samples must be >= 0");
+  return m;
+}
+
 /// Calls f(name, member pointer, docstring) for every per-step series of SimulationLog:
 /// the attributes and the pickle state are generated from this one list.
 template <typename F>
@@ -225,7 +262,8 @@ void define_sim(py::module_& m) {
       });
 
   py::class_<SimulationLog> log_class(m, "SimulationLog",
-                                      "Per-step record of a closed-loop run (one row per control step).");
+                                      "Per-step record of a closed-loop run: one row per kept control step (every step, every "
+                                      "log_every-th, or none in a metrics-only run); the metrics cover every step.");
   // Read-only numpy views of the log's memory (the log stays alive while a view does).
   for_each_log_series([&](const char* name, auto member, const char* doc) {
     log_class.def_property_readonly(
@@ -272,6 +310,11 @@ void define_sim(py::module_& m) {
               d[name] = Plain(log.*member);  // a copy: the state must not view the log
             });
             d["steps"] = log.steps;
+            d["log_every"] = log.log_every;
+            d["dt"] = log.dt;
+            d["hover_reference"] = log.hover_reference;
+            d["interrupted"] = log.interrupted;
+            d["metrics"] = metrics_state(log.metrics);
             d["diverged"] = log.diverged;
             d["divergence_time"] = log.divergence_time;
             d["message"] = log.message;
@@ -281,23 +324,47 @@ void define_sim(py::module_& m) {
           },
           [](const py::dict& d) {
             SimulationLog log;
-            const long steps = d["steps"].cast<long>();
-            if (steps < 0) {
-              throw py::value_error("SimulationLog state: steps is " + std::to_string(steps) +
-                                    "; it must be >= 0");
+            for (const char* key : {"time", "steps", "log_every", "dt", "hover_reference", "interrupted",
+                                    "metrics", "diverged", "divergence_time", "message", "wall_seconds",
+                                    "allocation_fallbacks"}) {
+              if (!d.contains(key)) {
+                throw py::value_error(std::string("SimulationLog state: the entry '") + key +
+                                      "' is missing");
+              }
             }
-            log.allocate(steps);
+            const long steps = d["steps"].cast<long>();
+            const int log_every = d["log_every"].cast<int>();
+            if (steps < 0 || log_every < 1) {
+              throw py::value_error("SimulationLog state: steps (" + std::to_string(steps) +
+                                    ") must be >= 0 and log_every (" + std::to_string(log_every) +
+                                    ") >= 1");
+            }
+            // The rows: every log_every-th step, or none (a metrics-only run).
+            const long rows = static_cast<long>(py::len(d["time"]));
+            const long expected = (steps + log_every - 1) / log_every;
+            if (rows != expected && rows != 0) {
+              throw py::value_error("SimulationLog state: time has " + std::to_string(rows) +
+                                    " rows; " + std::to_string(steps) + " steps kept every " +
+                                    std::to_string(log_every) + " make " + std::to_string(expected) +
+                                    " (or 0 without series)");
+            }
+            log.allocate(rows);
             log.steps = steps;
+            log.log_every = log_every;
             for_each_log_series([&](const char* name, auto member, const char*) {
               using Plain = typename std::decay_t<decltype(log.*member)>::PlainObject;
               const Plain value = d[name].template cast<Plain>();
-              if (value.rows() != log.steps) {
-                throw py::value_error(std::string("SimulationLog state: every series must have steps (") +
-                                      std::to_string(log.steps) + ") rows, " + name + " has " +
+              if (value.rows() != rows) {
+                throw py::value_error(std::string("SimulationLog state: every series must have ") +
+                                      std::to_string(rows) + " rows, " + name + " has " +
                                       std::to_string(value.rows()));
               }
               log.*member = value;
             });
+            log.dt = d["dt"].cast<double>();
+            log.hover_reference = d["hover_reference"].cast<bool>();
+            log.interrupted = d["interrupted"].cast<bool>();
+            log.metrics = metrics_from_state(d["metrics"].cast<py::dict>());
             log.diverged = d["diverged"].cast<bool>();
             log.divergence_time = d["divergence_time"].cast<double>();
             log.message = d["message"].cast<std::string>();

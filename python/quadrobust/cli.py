@@ -20,11 +20,132 @@ import numpy as np
 from . import _core as qr
 from ._core import simulate as _core_simulate
 
+#: The top-level ``--help`` text (the module docstring is reST, for the API docs).
+DESCRIPTION = ("The quadrobust command line: reproduce the thesis's chapter 8 experiments, fly "
+               "one preset, sweep a parameter grid, benchmark the simulator.")
+
+#: The command-line flags of :func:`quadrobust.experiments.configure`'s Q keywords.
+DOB_FLAGS = {"n_bandpass": "--n-bandpass", "bandwidth": "--bandwidth", "order": "--order",
+             "cutoff": "--cutoff"}
+
+#: The hover demo keeps every state in memory (about 0.6 KB per step): at most this many
+#: steps (1000 s at the default 1 ms).
+HOVER_MAX_STEPS = 1_000_000
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite float (no nan, no inf)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite float > 0."""
+    value = finite_float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
+def seed_int(text: str) -> int:
+    """argparse type: a seed, an integer in 0 .. 2**64 - 1 (Scenario.seed is a uint64)."""
+    from .experiments import MAX_SEED
+
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"{text!r} must be an integer in 0 .. 2**64 - 1 "
+                                         f"(= {MAX_SEED})")
+    return value
+
+
+def scenario_from_options(preset: str, dob: str | None = None, attitude: str | None = None,
+                          allocation: str | None = None, **q_options):
+    """The scenario ``quadrobust run`` and ``sweep`` fly, and the name of its DOB variant.
+
+    The attitude stack is set first (:func:`quadrobust.experiments.configure_stack`), so
+    :func:`~quadrobust.experiments.configure` then knows whether there is an attitude
+    DOB. Without ``dob`` the preset's variant is kept; Q options given without ``dob``
+    apply to it.
+
+    Parameters
+    ----------
+    preset : {'hover', 'helix', 'helix_af'}
+    dob, attitude, allocation : str, optional
+    **q_options
+        ``n_bandpass``, ``bandwidth``, ``order``, ``cutoff`` (None: not given).
+
+    Returns
+    -------
+    tuple of (Scenario, str)
+
+    Raises
+    ------
+    ValueError
+        An option the variant does not take, named by its flag (``--order``).
+    """
+    from . import experiments
+
+    scenario = experiments.configure_stack(experiments.preset(preset), attitude=attitude,
+                                           allocation=allocation)
+    name = dob if dob is not None else experiments.dob_variant(scenario)
+    try:
+        experiments.check_variant_options(name, q_options, DOB_FLAGS)
+    except ValueError as err:
+        if dob is not None:
+            raise
+        raise ValueError(f"{err} (the {preset} preset's; choose a variant with --dob)") from None
+    if dob is not None or any(v is not None for v in q_options.values()):
+        scenario = experiments.configure(scenario, name, **q_options)
+    return scenario, name
+
+
+def _preset_dob_help() -> str:
+    """What --dob defaults to on each preset, read from the presets themselves."""
+    from . import experiments
+
+    parts = []
+    for name in experiments.PRESETS:
+        s = experiments.preset(name)
+        variant = experiments.dob_variant(s)
+        q = s.position_dob.q
+        if variant in ("thesis", "notch"):
+            variant += f" N={q.n_bandpass} 2sigma={q.bandwidth:g}"
+        elif variant == "binomial":
+            variant += f" k={q.order}"
+        where = ("position DOB only (nested loops)"
+                 if s.attitude_controller == qr.AttitudeControllerKind.nested else "both DOBs")
+        parts.append(f"{name}: {variant}, {where}")
+    return "; ".join(parts)
+
 
 def _hover(args: argparse.Namespace) -> dict:
     params = qr.QuadrotorParams()
     plant = qr.Quadrotor(params)
-    dt, n = args.dt, int(round(args.duration / args.dt))
+    steps = args.duration / args.dt
+    if not steps < HOVER_MAX_STEPS + 0.5:  # before round(): the ratio may be inf
+        raise ValueError(f"--duration / --dt ({args.duration:g} s / {args.dt:g} s) is {steps:.3g} "
+                         f"steps; the hover demo keeps every state in memory and takes at most "
+                         f"{HOVER_MAX_STEPS} steps")
+    dt, n = args.dt, int(round(steps))
     start = plant.hover_state([0.0, 0.0, args.altitude])
     controls = np.tile([params.hover_thrust(), 0.0, 0.0, 0.0], (n, 1))
     t0 = time.perf_counter()
@@ -83,25 +204,21 @@ def _print_hover(r: dict) -> None:
 def _run(args: argparse.Namespace) -> dict:
     from . import experiments
 
-    base = experiments.preset(args.preset)
-    dob = args.dob
-    if dob is None and any(v is not None for v in (args.n_bandpass, args.bandwidth, args.order,
-                                                   args.cutoff)):
-        dob = "classical" if args.preset == "helix_af" else "thesis"  # the preset's kind
-    # the attitude stack first: configure() then knows whether there is an attitude DOB
-    scenario = experiments.configure_stack(base, attitude=args.attitude, allocation=args.allocation)
-    if dob is not None:
-        scenario = experiments.configure(scenario, dob, n_bandpass=args.n_bandpass,
-                                         bandwidth=args.bandwidth, order=args.order,
-                                         cutoff=args.cutoff)
+    scenario, dob = scenario_from_options(args.preset, args.dob, args.attitude, args.allocation,
+                                          n_bandpass=args.n_bandpass, bandwidth=args.bandwidth,
+                                          order=args.order, cutoff=args.cutoff)
     scenario.seed = args.seed
     if args.duration is not None:
         scenario.duration = args.duration
     scenario.validate()
     report = experiments.run_summary(scenario, window_start=min(5.0, 0.25 * scenario.duration))
-    report.update(preset=args.preset, seed=args.seed,
-                  dob=dob if dob is not None else "preset",
-                  attitude=_attitude_name(scenario), allocation=scenario.allocation.method.name,
+    reference = scenario.reference.kind.name
+    if reference != "hover":  # the X-Y area of a tracking run means nothing
+        report.pop("xy_hull_area", None)
+        report.pop("xy_ellipse_area", None)
+    report.update(preset=args.preset, seed=args.seed, dob=dob, dob_from_preset=args.dob is None,
+                  reference=reference, attitude=_attitude_name(scenario),
+                  allocation=scenario.allocation.method.name,
                   estimator=scenario.estimator_kind.name)
     return report
 
@@ -113,7 +230,8 @@ def _attitude_name(scenario) -> str:
 
 
 def _print_run(r: dict) -> None:
-    print(f"quadrobust run {r['preset']} --dob {r['dob']} --attitude {r['attitude']} "
+    dob = f"{r['dob']} (the preset's)" if r["dob_from_preset"] else r["dob"]
+    print(f"quadrobust run {r['preset']} --dob {dob} --attitude {r['attitude']} "
           f"--allocation {r['allocation']} (seed {r['seed']}, estimator {r['estimator']}): "
           f"{r['steps']} steps in {r['wall_seconds']:.3f} s, status: {r['status']}")
     print("        " + "".join(f"{k:>11}" for k in ("x m", "y m", "z m", "phi deg", "theta deg",
@@ -121,8 +239,9 @@ def _print_run(r: dict) -> None:
     for stat in ("rms", "max"):
         print(f"  {stat.upper():>4}  " + "".join(f"{r[stat][k]:11.4f}" for k in
                                                ("x", "y", "z", "phi", "theta", "psi")))
-    print(f"  X-Y area while hovering: hull {r['xy_hull_area']:.4f} m^2, "
-          f"95 % ellipse {r['xy_ellipse_area']:.4f} m^2")
+    if r["reference"] == "hover":
+        print(f"  X-Y area while hovering: hull {r['xy_hull_area']:.4f} m^2, "
+              f"95 % ellipse {r['xy_ellipse_area']:.4f} m^2")
 
 
 def _best_steps_per_second(scenario, repeat: int) -> tuple[int, float]:
@@ -147,19 +266,27 @@ def _bench(args: argparse.Namespace) -> dict:
         scenario = experiments.configure_stack(helix_af, allocation=method)
         scenario.allocation.warm_start = "previous"
         cases.append((f"helix_af (ch. 6), {method}, start previous", scenario))
+    starts = [(m, "previous_or_closed_form") for m in experiments.ALLOCATION_METHODS]
+    starts += [(m, "previous") for m in experiments.OPTIMISERS]
+    total = len(cases) + len(starts)
     simulator = []
-    for label, scenario in cases:
+    for i, (label, scenario) in enumerate(cases, 1):
         scenario.duration = args.duration
+        _progress(f"[{i}/{total}] {label}: best of {args.repeat} x {args.duration:g} s")
         steps, best = _best_steps_per_second(scenario, args.repeat)
         simulator.append({"case": label, "steps": steps, "best_wall_seconds": best,
                           "steps_per_second": steps / best})
     allocation = []
-    starts = [(m, "previous_or_closed_form") for m in experiments.ALLOCATION_METHODS]
-    starts += [(m, "previous") for m in experiments.OPTIMISERS]
-    for method, start in starts:
+    for i, (method, start) in enumerate(starts, len(cases) + 1):
+        _progress(f"[{i}/{total}] {method} allocation, start {start}: {args.allocations} calls")
         timing = qr.benchmark_allocation(method, args.allocations, seed=1, warm_start=start)
         allocation.append({"method": method, "warm_start": start, **timing})
     return {"repeat": args.repeat, "simulator": simulator, "allocation": allocation}
+
+
+def _progress(message: str) -> None:
+    """One progress line on stderr (stdout keeps only the result)."""
+    print(f"quadrobust bench: {message}", file=sys.stderr, flush=True)
 
 
 def _print_bench(r: dict) -> None:
@@ -174,44 +301,63 @@ def _print_bench(r: dict) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="quadrobust", description=__doc__.split("\n\n")[0])
+    from . import experiments
+
+    parser = argparse.ArgumentParser(prog="quadrobust", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True)
     hover = sub.add_parser("hover", help="open-loop hover demo of the plant, gusts and IMU")
-    hover.add_argument("--duration", type=float, default=10.0, help="seconds to fly (default 10)")
-    hover.add_argument("--dt", type=float, default=1e-3, help="step [s] (default 0.001)")
-    hover.add_argument("--altitude", type=float, default=10.0, help="hover altitude [m] (default 10)")
+    hover.add_argument("--duration", type=positive_float, default=10.0,
+                       help="seconds to fly (default 10)")
+    hover.add_argument("--dt", type=positive_float, default=1e-3, help="step [s] (default 0.001)")
+    hover.add_argument("--altitude", type=finite_float, default=10.0,
+                       help="hover altitude [m] (default 10)")
     hover.add_argument("--gust", choices=["none", "light", "moderate", "severe"], default="light",
                        help="MIL-F-8785C turbulence preset (default light)")
-    hover.add_argument("--mean-wind", type=float, default=3.0,
+    hover.add_argument("--mean-wind", type=finite_float, default=3.0,
                        help="mean wind along world X [m/s] (default 3)")
-    hover.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    hover.add_argument("--seed", type=seed_int, default=1,
+                       help="random seed, 0 .. 2**64 - 1 (default 1)")
     hover.add_argument("--json", action="store_true", help="print one JSON object")
 
     run = sub.add_parser("run", help="one closed-loop run of a thesis preset; prints the metrics")
-    run.add_argument("preset", choices=["hover", "helix", "helix_af"],
+    run.add_argument("preset", choices=list(experiments.PRESETS),
                      help="hover/helix: section 8.2 (chapter 7 stack); helix_af: section 8.1 "
                           "(chapter 6 stack)")
-    run.add_argument("--dob", choices=["none", "classical", "binomial", "thesis", "notch", "oracle"],
-                     help="disturbance observer variant (default: the preset's)")
-    run.add_argument("--attitude", choices=["nested-af", "nested", "smc"],
+    run.add_argument("--dob", choices=list(experiments.DOB_VARIANTS),
+                     help="disturbance observer variant (default: the preset's, "
+                          f"{_preset_dob_help()})")
+    run.add_argument("--attitude", choices=list(experiments.ATTITUDE_VARIANTS),
                      help="attitude controller: nested loops with / without acceleration feedback, "
                           "or sliding mode (default: the preset's)")
-    run.add_argument("--allocation", choices=["analytical", "slsqp", "fast"],
+    run.add_argument("--allocation", choices=list(experiments.ALLOCATION_METHODS),
                      help="reference angles: closed form with fixed yaw, NLopt SLSQP, or the fast "
                           "solver (default: the preset's)")
-    run.add_argument("--n-bandpass", type=int, help="band-pass count N (thesis, notch)")
-    run.add_argument("--bandwidth", type=float, help="band-pass bandwidth 2 sigma [rad/s]")
-    run.add_argument("--order", type=int, help="binomial order k")
-    run.add_argument("--cutoff", type=float, help="position DOB low-pass cut-off g [rad/s]")
-    run.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
-    run.add_argument("--duration", type=float, help="run length [s] (default: the preset's 20 s)")
+    run.add_argument("--n-bandpass", type=positive_int,
+                     help=f"band-pass count N, thesis and notch only "
+                          f"(default {experiments.DEFAULT_N_BANDPASS})")
+    run.add_argument("--bandwidth", type=positive_float,
+                     help="band-pass bandwidth 2 sigma [rad/s], thesis and notch only (default "
+                          f"{experiments.THESIS_DEFAULT_BANDWIDTH:g} thesis, "
+                          f"{experiments.NOTCH_DEFAULT_BANDWIDTH:g} notch)")
+    run.add_argument("--order", type=positive_int,
+                     help=f"binomial order k, binomial only "
+                          f"(default {experiments.BINOMIAL_DEFAULT_ORDER})")
+    run.add_argument("--cutoff", type=positive_float,
+                     help="position DOB low-pass cut-off g [rad/s], not for none/oracle "
+                          "(default: the preset's 10)")
+    run.add_argument("--seed", type=seed_int, default=1,
+                     help="random seed, 0 .. 2**64 - 1 (default 1)")
+    run.add_argument("--duration", type=positive_float,
+                     help="run length [s] (default: the preset's 20 s)")
     run.add_argument("--json", action="store_true", help="print one JSON object")
 
     bench = sub.add_parser("bench", help="closed-loop steps/s of the presets and microseconds per "
                                          "attitude allocation")
-    bench.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run")
-    bench.add_argument("--repeat", type=int, default=10, help="runs; the best is reported (default 10)")
-    bench.add_argument("--allocations", type=int, default=200000,
+    bench.add_argument("--duration", type=positive_float, default=20.0,
+                       help="simulated seconds per run (default 20)")
+    bench.add_argument("--repeat", type=positive_int, default=10,
+                       help="runs; the best is reported (default 10)")
+    bench.add_argument("--allocations", type=positive_int, default=200000,
                        help="allocations timed per method (default 200000)")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -219,8 +365,8 @@ def build_parser() -> argparse.ArgumentParser:
                                            "Q designs into DIR/report.md")
     rep.add_argument("--out", required=True, help="output directory")
     rep.add_argument("--quick", action="store_true", help="2 seeds of 10 s runs (under 20 s)")
-    rep.add_argument("--seeds", type=int, help="seeds per variant (default 10, quick 2)")
-    rep.add_argument("--workers", type=int, help="threads (default: one per core)")
+    rep.add_argument("--seeds", type=positive_int, help="seeds per variant (default 10, quick 2)")
+    rep.add_argument("--workers", type=positive_int, help="threads (default: one per core)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     from .sweep_cli import add_sweep_parser
@@ -228,30 +374,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def error_message(err: BaseException) -> str:
+    """An exception as one line for ``quadrobust: error: ...``."""
+    text = " ".join(str(err).split()) or type(err).__name__
+    if isinstance(err, MemoryError):
+        return (f"out of memory ({text}): the run's log does not fit; shorten --duration "
+                "(or keep fewer log rows: Scenario.log_every)")
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         if args.command == "hover":
-            if not (args.duration > 0 and args.dt > 0 and args.duration >= args.dt):
-                parser.error("--duration and --dt must be > 0 with duration >= dt")
+            if not args.duration >= args.dt:
+                parser.error(f"--duration ({args.duration:g}) must be >= --dt ({args.dt:g})")
             report = _hover(args)
             print(json.dumps(report)) if args.json else _print_hover(report)
         elif args.command == "run":
             report = _run(args)
-            print(json.dumps(report)) if args.json else _print_run(report)
+            print(json.dumps(_json_ready(report), allow_nan=False)) if args.json else _print_run(report)
         elif args.command == "bench":
-            if args.repeat < 1 or not args.duration > 0:
-                parser.error("--repeat must be >= 1 and --duration > 0")
-            if args.allocations < 1:
-                parser.error("--allocations must be >= 1")
             report = _bench(args)
             print(json.dumps(report)) if args.json else _print_bench(report)
         elif args.command == "reproduce":
-            if args.seeds is not None and args.seeds < 1:
-                parser.error("--seeds must be >= 1")
-            if args.workers is not None and args.workers < 1:
-                parser.error("--workers must be >= 1")
             from .reproduce import reproduce
             path = reproduce(args.out, quick=args.quick,
                              seeds=range(1, args.seeds + 1) if args.seeds else None,
@@ -260,10 +407,19 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "sweep":
             from .sweep_cli import run_sweep_command
             return run_sweep_command(args)
-    except (ValueError, OSError, qr.DivergenceError) as err:
-        print(f"quadrobust: error: {err}", file=sys.stderr)
+    except (ValueError, OSError, MemoryError, qr.DivergenceError) as err:
+        print(f"quadrobust: error: {error_message(err)}", file=sys.stderr)
         return 2
     return 0
+
+
+def _json_ready(value):
+    """NaN (a diverged run's metrics) as null: JSON has no NaN."""
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 if __name__ == "__main__":

@@ -291,6 +291,14 @@ _core.QFilter.to_control = _to_control_method
 
 _FLOOR = 1e-4  # lowest magnitude axis limit of the |Q|, |1 - Q| panel
 
+#: Size [in] of the figure :func:`q_design_figure` makes (the legends sit right of the panels).
+FIGSIZE = (11.0, 9.0)
+
+
+def _legend_outside(ax):
+    """The panel's legend to its right, outside the data (the constrained layout makes room)."""
+    ax.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+
 
 def _describe(p) -> str:
     if p.kind == "binomial":
@@ -321,21 +329,24 @@ def q_design_figure(q, nominal_plant=None, harmonics=None, delta=None, w=None, f
     w : array, optional
         Frequencies [rad/s]; default :func:`default_frequencies`.
     fig : matplotlib.figure.Figure, optional
-        Drawn into (must be empty); default a new Figure.
+        Drawn into (must be empty; pyplot is then not touched); default a new figure made
+        by pyplot (``plt.figure``), so ``plt.show()`` shows it: in Jupyter, end the line
+        with ``;`` or assign the result, or it is shown twice.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    from matplotlib.figure import Figure
-
     p = _params(q)
     h = harmonic_frequencies(p, harmonics)
     w = default_frequencies(p, h) if w is None else _frequencies(p, w)
     w = w[w > 0]  # log axes (and G_n = 1/(m s^2) has its poles at 0)
     qq = q_response(p, w)
     sq = sensitivity(p, w)
-    fig = fig if fig is not None else Figure(figsize=(8.0, 9.0), layout="constrained")
+    if fig is None:
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=FIGSIZE, layout="constrained")
     ax_mag, ax_phase, ax_dist = fig.subplots(3, 1, sharex=True)
 
     def floor(x):  # log axes: exact zeros (a notch at a harmonic) become gaps
@@ -355,18 +366,30 @@ def q_design_figure(q, nominal_plant=None, harmonics=None, delta=None, w=None, f
     hs = sensitivity(p, h) if h.size else np.array([])
     bottom = max(_FLOOR, min(np.nanmin(floor(sq)), 1e-2) / 2)
     if h.size:
-        # markers of |1 - Q| below the axis (a notch: exactly 0) sit on its bottom edge
-        ax_mag.plot(h, np.maximum(np.abs(hs), 1.15 * bottom), "o", color="C1", ms=4,
-                    clip_on=False, label="|1 - Q| at the harmonics")
+        hv = np.abs(hs)
+        shown = hv >= bottom
+        # log axes: a value below the axis (a notch's exact 0) is marked by a downward
+        # triangle just inside the bottom edge, so no marker is cut by the axes
+        ax_mag.plot(h[shown], hv[shown], "o", color="C1", ms=4,
+                    label="|1 - Q| at the harmonics")
+        if not np.all(shown):
+            ax_mag.plot(h[~shown], np.full(int(np.sum(~shown)), 1.8 * bottom), "v",
+                        color="C1", ms=5, label=f"|1 - Q| at a harmonic < {bottom:.0e}")
         for hi in h:
             for ax in (ax_mag, ax_phase, ax_dist):
                 ax.axvline(hi, color="0.75", lw=0.6, ls=":", zorder=0)
     summary = _core.design_summary(p, max(1, h.size))
-    ax_mag.plot([summary.max_gain_frequency], [summary.max_gain], "v", color="C0", ms=6,
-                label=f"max |Q| = {summary.max_gain:.3g} at {summary.max_gain_frequency:.3g} rad/s")
-    ax_mag.set_ylim(bottom=bottom)
+    # a peak at w = 0 (a low-pass) has no place on the log axis: mark it at its left end
+    peak_w = summary.max_gain_frequency
+    where = f"{peak_w:.3g} rad/s" if peak_w >= w[0] else f"{peak_w:.3g} rad/s (left edge)"
+    ax_mag.plot([max(peak_w, w[0])], [summary.max_gain], "v", color="C0", ms=6,
+                label=f"max |Q| = {summary.max_gain:.3g} at {where}")
+    # headroom above the highest curve and marker (a factor 2.5 on the log axis)
+    top = max(float(np.nanmax([np.nanmax(line.get_ydata()) for line in ax_mag.lines
+                               if np.size(line.get_ydata())])), summary.max_gain, 1.0)
+    ax_mag.set_ylim(bottom=bottom, top=2.5 * top)
     ax_mag.set_ylabel("magnitude [-]")
-    ax_mag.legend(fontsize="small", loc="lower left")
+    _legend_outside(ax_mag)
     if h.size:
         text = ", ".join(f"{v:.2g}" for v in np.abs(hs[:5]))
         ax_mag.set_title(f"{_describe(p)}\n|1 - Q| at the first harmonics: {text}",
@@ -377,7 +400,7 @@ def q_design_figure(q, nominal_plant=None, harmonics=None, delta=None, w=None, f
     ax_phase.semilogx(w, np.degrees(np.unwrap(np.angle(qq))), color="C0", label="arg Q")
     ax_phase.semilogx(w, np.degrees(np.unwrap(np.angle(sq))), color="C1", label="arg (1 - Q)")
     ax_phase.set_ylabel("phase [deg]")
-    ax_phase.legend(fontsize="small")
+    _legend_outside(ax_phase)
 
     gn = _evaluate(nominal_plant if nominal_plant is not None else nominal_position_plant(), w,
                    "nominal_plant")
@@ -388,5 +411,5 @@ def q_design_figure(q, nominal_plant=None, harmonics=None, delta=None, w=None, f
     unit = "[m/N]" if nominal_plant is None else "[output / input units]"
     ax_dist.set_ylabel(f"disturbance -> output\n{unit}")
     ax_dist.set_xlabel("frequency [rad/s]")
-    ax_dist.legend(fontsize="small")
+    _legend_outside(ax_dist)
     return fig

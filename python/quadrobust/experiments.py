@@ -20,8 +20,42 @@ from . import _core
 #: Variant names accepted by :func:`configure` and ``quadrobust run --dob``.
 DOB_VARIANTS = ("none", "classical", "binomial", "thesis", "notch", "oracle")
 
+#: The :func:`configure` keywords each variant takes; giving any other is an error
+#: (a keyword a variant cannot use must not look as if it had been applied).
+VARIANT_OPTIONS = {
+    "none": (),
+    "oracle": (),
+    "classical": ("cutoff",),
+    "binomial": ("order", "cutoff"),
+    "thesis": ("n_bandpass", "bandwidth", "cutoff"),
+    "notch": ("n_bandpass", "bandwidth", "cutoff"),
+}
+
+#: Band-pass count N of the thesis and notch variants when none is given (Table 8.4's
+#: "5 BPFs").
+DEFAULT_N_BANDPASS = 5
+
+#: 2 sigma [rad/s] of the thesis variant when none is given (Table 8.5's "2sigma=30").
+THESIS_DEFAULT_BANDWIDTH = 30.0
+
 #: 2 sigma [rad/s] of the notch variant when none is given (needs 2 sigma < 2 w0 = 30).
 NOTCH_DEFAULT_BANDWIDTH = 20.0
+
+#: Binomial order k when none is given.
+BINOMIAL_DEFAULT_ORDER = 2
+
+#: The largest seed (Scenario.seed is an unsigned 64-bit integer); the smallest is 0.
+MAX_SEED = 2**64 - 1
+
+
+def check_seed(seed, name: str = "seed") -> int:
+    """``seed`` as an int, or a ValueError naming it and the accepted range 0 .. 2**64 - 1."""
+    import numbers
+
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"{name} ({seed!r}) must be an integer in 0 .. 2**64 - 1 "
+                         f"(= {MAX_SEED}; Scenario.seed is an unsigned 64-bit integer)")
+    return int(seed)
 
 METRIC_KEYS = ("x", "y", "z", "phi", "theta", "psi")
 _LABELS = {"x": "e_X m", "y": "e_Y m", "z": "e_Z m",
@@ -113,77 +147,207 @@ def configure_stack(scenario: _core.Scenario, attitude: str | None = None,
     return s
 
 
+def check_variant_options(dob: str, options: dict, spelling: dict | None = None) -> None:
+    """Refuse options that the DOB variant ``dob`` does not use.
+
+    Parameters
+    ----------
+    dob : str
+        One of :data:`DOB_VARIANTS`.
+    options : dict
+        Keyword -> value; None means "not given".
+    spelling : dict, optional
+        How to name each keyword in the message (the CLI passes ``{'n_bandpass':
+        '--n-bandpass', ...}``); default the keyword itself.
+
+    Raises
+    ------
+    ValueError
+        Naming the first option given that ``dob`` does not take, its value, and the
+        options ``dob`` does take.
+    """
+    if dob not in DOB_VARIANTS:
+        raise ValueError(f"dob ({dob!r}) must be one of {', '.join(DOB_VARIANTS)}")
+    spelling = spelling or {}
+    allowed = VARIANT_OPTIONS[dob]
+    for name, value in options.items():
+        if value is not None and name not in allowed:
+            takes = ", ".join(spelling.get(a, a) for a in allowed) or "none"
+            users = [v for v in DOB_VARIANTS if name in VARIANT_OPTIONS[v]]
+            raise ValueError(f"{spelling.get(name, name)} ({value!r}) does not apply to the "
+                             f"{dob!r} DOB variant (it is used by {', '.join(users)}); "
+                             f"options of {dob!r}: {takes}")
+
+
+def dob_variant(scenario: _core.Scenario) -> str:
+    """The :data:`DOB_VARIANTS` name of the scenario's position DOB.
+
+    ``'classical'`` for the thesis kind with no band-pass (Q = g/(s+g)); the attitude
+    DOB is not looked at (the presets set both alike, the nested loops have none).
+    """
+    slot = scenario.position_dob
+    if slot.mode != _core.DobMode.observer:
+        return slot.mode.name
+    q = slot.q  # QFilterParams.kind reads back as its name
+    if q.kind == "thesis" and q.n_bandpass == 0:
+        return "classical"
+    return q.kind
+
+
 def configure(scenario: _core.Scenario, dob: str = "thesis", *, n_bandpass: int | None = None,
               bandwidth: float | None = None, order: int | None = None,
               cutoff: float | None = None) -> _core.Scenario:
     """A copy of ``scenario`` with both disturbance observers set to one variant.
 
+    Each variant sets every Q parameter that defines it, whatever the scenario had, so
+    the name is what flies (on every preset):
+
+    ============  ============================================================
+    ``none``      no DOB (mode none)
+    ``oracle``    the true lumped disturbance fed forward (mode oracle)
+    ``classical`` Q = g/(s+g): thesis kind, N = 0
+    ``binomial``  1 - Q = (s/(s+g))^k: binomial kind, k = ``order`` (default 2)
+    ``thesis``    low-pass plus band-pass bank of eq 4.5/4.6: thesis kind,
+                  N = ``n_bandpass`` (default 5), 2 sigma = ``bandwidth``
+                  (default 30 rad/s)
+    ``notch``     our variant with exact zeros of 1 - Q at the harmonics: notch
+                  kind, N (default 5), 2 sigma (default 20 rad/s: the notch needs
+                  sigma < w0, and 2 sigma = 30 equals 2 w0 of eq 8.1)
+    ============  ============================================================
+
+    The low-pass cut-off g and the harmonics' fundamental w0 stay the scenario's (the
+    presets: position g = 10 rad/s, w0 = 15 rad/s of eq 8.1; attitude g = 30 rad/s,
+    w0 = 30 pi rad/s of eq 8.2), as does the thesis kind's lower-corner floor. The
+    ``helix_af`` preset has no periodic disturbance; its position Q keeps hover()'s
+    w0 = 15 rad/s, so ``thesis`` and ``notch`` there are the very filters flown on
+    ``helix`` and show what the bands cost with gusts alone.
+
+    With the nested attitude controller (chapter 6) only the position DOB is set:
+    those loops have no attitude DOB (they use acceleration feedback).
+
     Parameters
     ----------
     dob : {'none', 'classical', 'binomial', 'thesis', 'notch', 'oracle'}
-        ``classical`` is Q = g/(s+g); ``binomial`` 1 - Q = (s/(s+g))^order;
-        ``thesis`` the low-pass plus band-pass bank of eq 4.5/4.6; ``notch`` our
-        variant with exact zeros of 1 - Q at the harmonics; ``oracle`` feeds the
-        true lumped disturbance forward. With the nested attitude controller
-        (chapter 6) only the position DOB is set: those loops have no attitude DOB.
-    n_bandpass, bandwidth : int, float, optional
-        Band-pass count N and bandwidth 2 sigma [rad/s] (thesis, notch); default: the
-        preset's (N = 5, 2 sigma = 30), for the notch 2 sigma = 20.
+    n_bandpass : int, optional
+        Band-pass count N >= 1 (thesis, notch only).
+    bandwidth : float, optional
+        Band-pass bandwidth 2 sigma [rad/s] (thesis, notch only).
     order : int, optional
-        Binomial order k (default 2).
+        Binomial order k (binomial only).
     cutoff : float, optional
-        Low-pass cut-off g [rad/s] of the position DOB (the attitude DOB keeps its own).
+        Low-pass cut-off g [rad/s] of the position DOB (the attitude DOB keeps its
+        own); not for ``none`` and ``oracle``, which have no Q.
+
+    Raises
+    ------
+    ValueError
+        For an unknown variant, an option the variant does not take
+        (:data:`VARIANT_OPTIONS`), N = 0 with thesis/notch (that is ``classical``), or a
+        Q the scenario cannot fly (Scenario.validate's message).
     """
-    if dob not in DOB_VARIANTS:
-        raise ValueError(f"dob ({dob!r}) must be one of {', '.join(DOB_VARIANTS)}")
+    check_variant_options(dob, {"n_bandpass": n_bandpass, "bandwidth": bandwidth,
+                                "order": order, "cutoff": cutoff})
+    if dob in ("thesis", "notch") and n_bandpass is not None and n_bandpass < 1:
+        raise ValueError(f"n_bandpass ({n_bandpass}) must be >= 1 for the {dob!r} DOB variant "
+                         "(N = 0 band-passes is the 'classical' variant)")
     s = copy.deepcopy(scenario)
-    # The nested loops of chapter 6 take no attitude-DOB estimate (they use acceleration
-    # feedback), so with them only the position DOB is set.
-    slots = [s.position_dob]
+    slots = ["position_dob"]
     if s.attitude_controller != _core.AttitudeControllerKind.nested:
-        slots.append(s.attitude_dob)
-    for slot in slots:
+        slots.append("attitude_dob")
+    for name in slots:
+        slot = getattr(s, name)
         if dob in ("none", "oracle"):
             slot.mode = dob
-            continue
-        slot.mode = "observer"
-        q = slot.q
-        if dob == "classical":
-            q.kind, q.n_bandpass = "thesis", 0
-        elif dob == "binomial":
-            q.kind, q.order = "binomial", order if order is not None else 2
         else:
-            q.kind = dob
-            if n_bandpass is not None:
-                q.n_bandpass = n_bandpass
-            if bandwidth is not None:
-                q.bandwidth = bandwidth
-            elif dob == "notch":
-                # the notch needs sigma < w0 (complex pole pairs); the preset's
-                # 2 sigma = 30 rad/s equals 2 w0 of eq 8.1, so it uses 20 rad/s
-                q.bandwidth = NOTCH_DEFAULT_BANDWIDTH
-        slot.q = q
-    if cutoff is not None and s.position_dob.mode == _core.DobMode.observer:
-        q = s.position_dob.q
-        q.cutoff = cutoff
-        s.position_dob.q = q
+            slot.mode = "observer"
+            q = slot.q
+            if dob == "classical":
+                q.kind, q.n_bandpass = "thesis", 0
+            elif dob == "binomial":
+                q.kind = "binomial"
+                q.order = BINOMIAL_DEFAULT_ORDER if order is None else order
+            else:
+                default_bandwidth = (THESIS_DEFAULT_BANDWIDTH if dob == "thesis"
+                                     else NOTCH_DEFAULT_BANDWIDTH)
+                q.kind = dob
+                q.n_bandpass = DEFAULT_N_BANDPASS if n_bandpass is None else n_bandpass
+                q.bandwidth = default_bandwidth if bandwidth is None else bandwidth
+            if cutoff is not None and name == "position_dob":
+                q.cutoff = cutoff
+            slot.q = q
+        setattr(s, name, slot)
     s.validate()
     return s
 
 
+def _last_step_time(log: _core.SimulationLog) -> float:
+    """t of the run's last control step [s] (steps k = 0 .. steps - 1 at t_k = k dt)."""
+    dt = getattr(log, "dt", 0.0)  # logs that may be decimated record their dt
+    return (log.steps - 1) * dt if dt > 0 else float(log.time[-1])
+
+
+def check_window(window_start: float, scenario: _core.Scenario) -> None:
+    """Refuse a metrics window that starts after the scenario's last step.
+
+    Raises
+    ------
+    ValueError
+        If ``window_start`` is not a finite number, or is later than the last step
+        (t = (steps - 1) dt): the window would hold no sample, and the metrics would be
+        empty.
+    """
+    try:
+        finite = math.isfinite(window_start)
+    except TypeError:
+        finite = False
+    if not finite:
+        raise ValueError(f"window_start ({window_start!r}) must be a finite number [s]")
+    last = (scenario.steps() - 1) * scenario.dt
+    if window_start > last:
+        raise ValueError(f"window_start ({window_start:g} s) is past the end of the run: "
+                         f"duration {scenario.duration:g} s, last step at t = {last:g} s")
+
+
 def run_summary(scenario: _core.Scenario, window_start: float = 5.0) -> dict:
-    """Run one scenario; return its :func:`summarize` dict (for the full log use quadrobust.run)."""
+    """Run one scenario; return its :func:`summarize` dict (for the full log use quadrobust.run).
+
+    Raises
+    ------
+    ValueError
+        Before the run, if the scenario is invalid or ``window_start`` is past its end
+        (:func:`check_window`).
+    """
+    scenario.validate()
+    check_window(window_start, scenario)
+    if scenario.metrics_window_start != window_start:
+        # the loop computes the metrics of this window on every step, so they need no
+        # full-rate log (a decimated or metrics-only run summarises as well)
+        scenario = copy.deepcopy(scenario)
+        scenario.metrics_window_start = window_start
     log = _core.simulate(scenario)
     return summarize(log, window_start)
 
 
 def summarize(log: _core.SimulationLog, window_start: float = 5.0) -> dict:
-    """Metrics of a finished run as plain Python values (JSON-ready)."""
+    """Metrics of a finished run as plain Python values (JSON-ready).
+
+    A run that diverged gets NaN metrics (``status`` says when and why).
+
+    Raises
+    ------
+    ValueError
+        If the run completed but ``window_start`` is after its last step: an empty
+        window is a wrong argument, not a result.
+    """
     out = {"status": log.message, "steps": int(log.steps), "wall_seconds": float(log.wall_seconds)}
-    if log.diverged or log.steps == 0 or log.time[-1] < window_start:
+    if log.diverged or log.steps == 0:
         nan = {k: math.nan for k in METRIC_KEYS}
         out.update(rms=dict(nan), max=dict(nan), xy_hull_area=math.nan, xy_ellipse_area=math.nan)
         return out
+    last = _last_step_time(log)
+    if not window_start <= last:
+        raise ValueError(f"window_start ({window_start:g} s) is past the end of the run: "
+                         f"{log.steps} steps, the last at t = {last:g} s")
     m = log.metrics(window_start)
     out.update(rms=dict(m.rms), max=dict(m.max), xy_hull_area=m.xy_hull_area,
                xy_ellipse_area=m.xy_ellipse_area)
@@ -277,7 +441,42 @@ _TABLE_PRESET = {"8.2": "helix_af", "8.3": "helix_af", "8.4": "hover", "8.5": "h
                  "8.6": "helix", "8.7": "helix"}
 
 
-def thesis_table(table: str, seeds: Iterable[int] = range(3), duration: float | None = None,
+#: The seeds every multi-seed experiment uses unless told otherwise: thesis_table,
+#: regime_map, ``quadrobust reproduce`` (and the README's numbers).
+DEFAULT_SEEDS = tuple(range(1, 11))
+#: The seeds of quick looks (``reproduce --quick``, the notebooks): the first two.
+QUICK_SEEDS = DEFAULT_SEEDS[:2]
+
+
+def table_scenarios(table: str, seeds: Iterable[int] = DEFAULT_SEEDS,
+                    duration: float | None = None) -> list[tuple[str, int, _core.Scenario]]:
+    """The runs :func:`thesis_table` makes for ``table``: (column label, seed, scenario),
+    column by column, seed by seed.
+
+    Parameters
+    ----------
+    table : {'8.2', '8.3', '8.4', '8.5', '8.6', '8.7'}
+    seeds : iterable of int
+        One run per seed and column (default :data:`DEFAULT_SEEDS`).
+    duration : float, optional
+        Run length [s] instead of the preset's.
+    """
+    if table not in THESIS_TABLES:
+        raise ValueError(f"table ({table!r}) must be one of {', '.join(THESIS_TABLES)}")
+    base = preset(_TABLE_PRESET[table])
+    if duration is not None:
+        base.duration = duration
+    seeds = list(seeds)
+    if table in _OUR_STACK_COLUMNS:
+        columns, make = _OUR_STACK_COLUMNS[table], configure_stack
+    else:
+        columns, make = _OUR_COLUMNS[table], configure
+    return [(label, seed, with_seed(s, seed))
+            for label, s in ((label, make(base, **kw)) for label, kw in columns)
+            for seed in seeds]
+
+
+def thesis_table(table: str, seeds: Iterable[int] = DEFAULT_SEEDS, duration: float | None = None,
                  workers: int | None = None):
     """One of the thesis's chapter 8 tables as a pandas DataFrame: our mean and spread
     over seeds for each variant, with the thesis's published numbers beside them.
@@ -289,7 +488,8 @@ def thesis_table(table: str, seeds: Iterable[int] = range(3), duration: float | 
         without acceleration feedback (both on the ``helix_af`` preset); 8.4-8.7: the DOB
         variants on ``hover`` (8.4, 8.5) and ``helix`` (8.6, 8.7).
     seeds : iterable of int
-        One run per seed and column.
+        One run per seed and column (default :data:`DEFAULT_SEEDS`, 1-10; quick looks:
+        :data:`QUICK_SEEDS`).
     duration : float, optional
         Shorter runs for quick looks [s]; metrics always start at 5 s.
     workers : int, optional
@@ -299,24 +499,14 @@ def thesis_table(table: str, seeds: Iterable[int] = range(3), duration: float | 
     -------
     pandas.DataFrame
         Rows 'RMS(e_X m)' ... 'Max(e_psi deg)'; columns '<variant> mean', '<variant> std'
-        and 'thesis <column>'.
+        and 'thesis <column>'. The runs are those of :func:`table_scenarios`.
     """
     import pandas as pd
 
-    if table not in THESIS_TABLES:
-        raise ValueError(f"table ({table!r}) must be one of {', '.join(THESIS_TABLES)}")
-    base = preset(_TABLE_PRESET[table])
-    if duration is not None:
-        base.duration = duration
     seeds = list(seeds)
-    if table in _OUR_STACK_COLUMNS:
-        columns = _OUR_STACK_COLUMNS[table]
-        make = configure_stack
-    else:
-        columns = _OUR_COLUMNS[table]
-        make = configure
-    jobs = [with_seed(make(base, **kw), seed) for _, kw in columns for seed in seeds]
-    results = run_many(jobs, workers)
+    runs = table_scenarios(table, seeds, duration)
+    columns = _OUR_STACK_COLUMNS[table] if table in _OUR_STACK_COLUMNS else _OUR_COLUMNS[table]
+    results = run_many([s for _, _, s in runs], workers)
     rows = list(THESIS_TABLES[table]["rows"])
     data = {}
     for c, (label, _) in enumerate(columns):
@@ -333,11 +523,13 @@ def thesis_table(table: str, seeds: Iterable[int] = range(3), duration: float | 
 
 def regime_map(preset_name: str = "hover", cutoffs: Iterable[float] = (5.0, 10.0, 20.0),
                position_bandwidths: Iterable[float] = (1.0, 2.0, 3.0),
-               variants: Iterable[tuple[str, dict]] | None = None, seeds: Iterable[int] = range(1, 4),
+               variants: Iterable[tuple[str, dict]] | None = None,
+               seeds: Iterable[int] = DEFAULT_SEEDS,
                duration: float | None = None, workers: int | None = None):
-    """Where each Q design helps and where it hurts: RMS e_X [m] (mean over seeds) for
-    every position-DOB cut-off g x position-loop bandwidth x variant, with the ratio
-    to the oracle at the same point. A diverged run shows as NaN.
+    """Where each Q design helps and where it hurts: RMS e_X [m] (mean over seeds,
+    default :data:`DEFAULT_SEEDS`) for every position-DOB cut-off g x position-loop
+    bandwidth x variant, with the ratio to the oracle at the same point. A diverged run
+    shows as NaN.
 
     Only the position DOB cut-off and the PID gains (triple pole at -bandwidth, see
     :func:`quadrobust.set_position_bandwidth`) change; everything else is the preset's.
@@ -359,7 +551,10 @@ def regime_map(preset_name: str = "hover", cutoffs: Iterable[float] = (5.0, 10.0
     for g in cutoffs:
         for w in position_bandwidths:
             for label, kw in variants:
-                s = configure(base, cutoff=g, **kw)
+                # the cut-off is the position DOB's low-pass: variants without a Q (none,
+                # oracle) fly the same at every g
+                takes_cutoff = "cutoff" in VARIANT_OPTIONS.get(kw.get("dob", "thesis"), ())
+                s = configure(base, **kw, **({"cutoff": g} if takes_cutoff else {}))
                 pc = s.position_control
                 _core.set_position_bandwidth(pc, w)
                 s.position_control = pc

@@ -2,11 +2,34 @@
 
 Every ``plot_*`` function takes one :class:`~quadrobust.RunResult`, a list of them or a
 dict ``label -> RunResult`` (overlaid, one colour per run) and returns a
-:class:`matplotlib.figure.Figure`. Figures are built with the object-oriented API and
-are not registered with pyplot (no global state, nothing to close, no ``plt.show()``):
-save them with ``fig.savefig`` or display them in Jupyter (``display(fig)`` or as a
-cell's last expression). Pass ``fig=`` to draw into an existing empty figure, or
-``axes=`` (``ax=`` for the single-axes plots) to draw into existing axes.
+:class:`matplotlib.figure.Figure`. They follow matplotlib's convention:
+
+- without ``fig=`` / ``axes=`` (``ax=`` for the single-axes plots) the figure is made by
+  pyplot (``plt.figure``), so ``plt.show()`` shows it in a script and ``plt.close(fig)``
+  frees it;
+- with ``fig=`` (an empty figure) or ``axes=`` the function draws there and pyplot is not
+  touched (embedding in a GUI, a report, or a figure of your own layout).
+
+In Jupyter with the inline backend, pyplot shows every figure it made at the end of the
+cell; a figure that is also the cell's last expression would be shown a second time,
+so end such a line with ``;`` or assign it (``fig = figures.plot_position(runs)``).
+:func:`save_all` draws into figures pyplot does not know (nothing to close, nothing
+shown).
+
+What is drawn:
+
+- Traces longer than the panel has pixels are decimated to the minimum and maximum of
+  each of :data:`ENVELOPE_BINS` bins, at the times they occur (:func:`minmax_decimate`):
+  the drawn envelope is that of every sample, at a fraction of the drawing cost.
+- ``plot_disturbance`` and ``plot_controls`` add a zoomed column (a ~1 s window inside the
+  metrics window, raw samples) beside the whole run; variants are drawn from the widest
+  to the narrowest, translucent, so none hides another.
+- The time before the metrics window (``Scenario.metrics_window_start``, 5 s in the
+  presets) is shaded: the tables' RMS and maxima leave it out.
+- The X-Y track and its hull area (:func:`plot_hover_scatter`) exist for hover runs only
+  (reference kind ``hover``); tracking runs get the error over time
+  (:func:`plot_position_error`) and its distribution (:func:`plot_error_distribution`).
+  :func:`save_all` chooses by the runs' reference kind (:func:`figure_names`).
 
 Labels default to the run's DOB variant (:func:`variant_label`, from the scenario's
 position DOB, e.g. ``"thesis N=5 2sigma=30"``); give ``labels=`` to override.
@@ -24,9 +47,10 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["plot_position", "plot_position_error", "plot_trajectory_3d", "plot_attitude",
-           "plot_disturbance", "plot_controls", "plot_hover_scatter", "save_all",
-           "variant_label"]
+__all__ = ["plot_position", "plot_position_error", "plot_error_distribution",
+           "plot_trajectory_3d", "plot_attitude", "plot_disturbance", "plot_controls",
+           "plot_hover_scatter", "save_all", "figure_names", "reference_kind",
+           "variant_label", "minmax_decimate", "ENVELOPE_BINS", "FIGURE_NAMES"]
 
 _AXES = ("X", "Y", "Z")
 _ANGLES = ("roll phi", "pitch theta", "yaw psi")
@@ -35,6 +59,24 @@ _DISTURBANCE_NAMES = ("D_X", "D_Y", "D_Z", "D_phi", "D_theta", "D_psi")
 _CONTROLS = (("U1 thrust", "N"), ("U2 roll torque", "N m"), ("U3 pitch torque", "N m"),
              ("U4 yaw torque", "N m"))
 _REFERENCE = dict(color="k", lw=1.0, ls="--")
+_OUTSIDE_METRICS = dict(color="0.9", lw=0, zorder=0)
+
+#: Bins of a decimated trace: each keeps its minimum and maximum sample, so a trace is
+#: drawn with at most 2 * ENVELOPE_BINS points (more than a panel's width in pixels at
+#: the dpi of :func:`save_all`).
+ENVELOPE_BINS = 1000
+
+#: Blocks of the translucent envelope bands of plot_disturbance / plot_controls: about two
+#: pixels each across a whole-run panel, so the bands' edges are not pixel noise.
+_BAND_BINS = 400
+
+#: Default metrics window start [s] for runs whose scenario does not say
+#: (``Scenario.metrics_window_start``).
+_DEFAULT_WINDOW_START = 5.0
+
+#: Zoom length [s] of plot_disturbance / plot_controls (the attitude channels, whose
+#: eq 8.2 harmonics reach 75 Hz, get a fifth of it).
+ZOOM_SECONDS = 1.0
 
 
 # ---- inputs -------------------------------------------------------------------------------
@@ -60,6 +102,23 @@ def variant_label(run) -> str:
     if q.cutoff != 10.0:
         label += f" g={q.cutoff:g}"
     return label
+
+
+def reference_kind(run) -> str:
+    """``'hover'`` or the tracking reference's kind (``'helix'``) of a run.
+
+    From the run's scenario (``scenario.reference.kind``); for a bare log, from its
+    ``hover_reference`` flag, else from whether the reference position ever moves.
+    """
+    scenario = getattr(run, "scenario", None)
+    if scenario is not None:
+        return scenario.reference.kind.name
+    log = getattr(run, "log", run)
+    flag = getattr(log, "hover_reference", None)
+    if flag is not None:
+        return "hover" if flag else "tracking"
+    ref = np.asarray(log.reference_position)
+    return "hover" if ref.size == 0 or np.all(ref == ref[0]) else "tracking"
 
 
 def _runs(runs, labels) -> tuple[list, list[str]]:
@@ -103,77 +162,15 @@ def _window(run, window):
     return t[mask], mask
 
 
-def _axes(fig, axes, n, nrows, ncols, figsize, sharex=True, **kw):
-    from matplotlib.figure import Figure
-
-    if axes is not None:
-        axes = list(np.ravel(axes))
-        if len(axes) != n:
-            raise ValueError(f"axes must hold {n} axes (got {len(axes)})")
-        return axes[0].figure, axes
-    if fig is None:
-        fig = Figure(figsize=figsize, layout="constrained")
-    grid = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False, **kw)
-    return fig, list(grid.T.ravel()) if ncols > 1 else list(grid.ravel())
-
-
-def _legend(ax, runs):
-    ax.legend(fontsize="small", loc="best", ncol=1 if len(runs) < 4 else 2)
-
-
-# ---- time series --------------------------------------------------------------------------
-
-def plot_position(runs, labels: Sequence[str] | None = None, *, window=None, fig=None,
-                  axes=None, reference: bool = True):
-    """X, Y, Z [m] against time [s], the reference in black (thesis Figs 8.3-8.5).
-
-    The reference drawn is the first run's (the presets share it); ``window=(t0, t1)``
-    restricts the time axis [s].
-    """
-    runs, labels = _runs(runs, labels)
-    fig, axes = _axes(fig, axes, 3, 3, 1, (8.0, 7.0))
-    for k, ax in enumerate(axes):
-        for i, (r, lab) in enumerate(zip(runs, labels)):
-            t, m = _window(r, window)
-            ax.plot(t, np.asarray(r.position)[m, k], color=f"C{i}", lw=1.0, label=lab)
-        if reference:
-            t, m = _window(runs[0], window)
-            ax.plot(t, np.asarray(runs[0].reference_position)[m, k], label="reference",
-                    **_REFERENCE)
-        ax.set_ylabel(f"{_AXES[k]} [m]")
-    axes[-1].set_xlabel("time [s]")
-    _legend(axes[0], runs)
-    axes[0].set_title("position")
-    return fig
-
-
-def plot_position_error(runs, labels: Sequence[str] | None = None, *, window=None, fig=None,
-                        axes=None, window_start=None):
-    """Tracking errors e = reference - truth for X, Y, Z [m] against time [s]
-    (thesis Fig 8.6), with each run's RMS over the metrics window t >= window_start in the
-    legend (default 5 s, or a quarter of a run shorter than 10 s)."""
-    runs, labels = _runs(runs, labels)
-    fig, axes = _axes(fig, axes, 3, 3, 1, (8.0, 7.0))
-    for k, ax in enumerate(axes):
-        for i, (r, lab) in enumerate(zip(runs, labels)):
-            t, m = _window(r, window)
-            e = np.asarray(r.reference_position)[m, k] - np.asarray(r.position)[m, k]
-            rms = _rms(r, "xyz"[k], window_start)
-            text = lab if rms is None else f"{lab} (RMS {rms:.3g} m)"
-            ax.plot(t, e, color=f"C{i}", lw=1.0, label=text)
-        ax.axhline(0.0, **_REFERENCE)
-        ax.set_ylabel(f"e_{_AXES[k]} [m]")
-        _legend(ax, runs)
-    axes[-1].set_xlabel("time [s]")
-    axes[0].set_title("position error (reference - truth)")
-    return fig
-
-
-def _metrics_window(run, window_start):
-    t = np.asarray(run.time)
+def _window_start(run, window_start=None) -> float:
+    """Start of the metrics window [s]: the one given, else the run's own
+    (``Scenario.metrics_window_start``; 5 s for scenarios without the field)."""
     if window_start is not None:
-        return window_start
-    return 5.0 if t.size and t[-1] >= 10.0 else (0.25 * t[-1] if t.size else 0.0)
+        return float(window_start)
+    scenario = getattr(run, "scenario", None)
+    if scenario is not None:
+        return float(getattr(scenario, "metrics_window_start", _DEFAULT_WINDOW_START))
+    return _DEFAULT_WINDOW_START
 
 
 def _metrics(run, window_start=None):
@@ -181,36 +178,317 @@ def _metrics(run, window_start=None):
     from .experiments import summarize
 
     log = getattr(run, "log", run)
-    m = summarize(log, _metrics_window(run, window_start))
-    return None if np.isnan(m["xy_hull_area"]) else m
+    m = summarize(log, _window_start(run, window_start))
+    return None if np.isnan(m["rms"]["x"]) else m
 
 
-def _rms(run, key, window_start=None):
-    m = _metrics(run, window_start)
-    return None if m is None else m["rms"][key]
+# ---- drawing helpers ----------------------------------------------------------------------
+
+def minmax_decimate(t, y, bins: int = ENVELOPE_BINS) -> tuple[np.ndarray, np.ndarray]:
+    """Keep, of each of ``bins`` consecutive blocks of samples, the smallest and the largest,
+    in the order they occur, with their own times.
+
+    A line through what is kept covers, at a resolution of one block, exactly the range
+    of values the full trace covers (its envelope), so a dense trace is drawn as it would
+    be with every sample, at a fraction of the cost. Traces of at most ``2 * bins`` samples
+    are returned unchanged.
+
+    Parameters
+    ----------
+    t, y : array_like, shape (n,)
+        Sample times and values.
+    bins : int
+        Number of blocks (>= 1).
+
+    Returns
+    -------
+    (t_kept, y_kept) : tuple of numpy.ndarray
+        At most ``2 * bins`` samples of the input, in time order.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if t.ndim != 1 or y.shape != t.shape:
+        raise ValueError(f"t {t.shape} and y {y.shape} must be 1-D arrays of the same length")
+    if int(bins) != bins or bins < 1:
+        raise ValueError(f"bins ({bins!r}) must be an integer >= 1")
+    n = t.size
+    if n <= 2 * bins:
+        return t, y
+    block = -(-n // int(bins))
+    blocks = -(-n // block)
+    # edge padding repeats the last sample: it changes no block's minimum or maximum
+    grid = np.pad(y, (0, blocks * block - n), mode="edge").reshape(blocks, block)
+    first = np.arange(blocks) * block
+    lo = np.minimum(first + np.argmin(grid, axis=1), n - 1)
+    hi = np.minimum(first + np.argmax(grid, axis=1), n - 1)
+    keep = np.column_stack([np.minimum(lo, hi), np.maximum(lo, hi)]).ravel()
+    return t[keep], y[keep]
+
+
+def _trace(ax, t, y, **kw):
+    """Plot a trace, decimated to its min/max envelope when it has more samples than pixels."""
+    td, yd = minmax_decimate(t, y)
+    return ax.plot(td, yd, **kw)[0]
+
+
+def _new_figure(fig, figsize):
+    """The figure given, else a new one made by pyplot (matplotlib's convention)."""
+    if fig is not None:
+        return fig
+    import matplotlib.pyplot as plt
+
+    return plt.figure(figsize=figsize, layout="constrained")
+
+
+def _axes(fig, axes, n, nrows, ncols, figsize, sharex=True, **kw):
+    if axes is not None:
+        axes = list(np.ravel(axes))
+        if len(axes) != n:
+            raise ValueError(f"axes must hold {n} axes (got {len(axes)})")
+        return axes[0].figure, axes
+    fig = _new_figure(fig, figsize)
+    grid = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False, **kw)
+    return fig, list(grid.T.ravel()) if ncols > 1 else list(grid.ravel())
+
+
+def _constrained(fig) -> bool:
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+
+    return isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine)
+
+
+def _figure_legend(fig, axes, extra=(), ncols=None):
+    """One legend for the whole figure, below the panels (outside them, so it covers no
+    data): every distinct label of ``axes`` plus the ``extra`` handles."""
+    handles, labels, seen = [], [], set()
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in seen:
+                seen.add(lab)
+                handles.append(h)
+                labels.append(lab)
+    for h in extra:
+        handles.append(h)
+        labels.append(h.get_label())
+    if ncols is None:
+        ncols = min(len(handles), 3)
+    return _bottom_legend(fig, handles, labels, ncols)
+
+
+def _bottom_legend(fig, handles, labels, ncols):
+    """A figure legend below the panels: "outside" with the constrained layout; without
+    it, at the figure's bottom edge (:func:`_fixed_layout` then makes room for it)."""
+    if _constrained(fig):
+        return fig.legend(handles, labels, loc="outside lower center", ncols=max(ncols, 1),
+                          fontsize="small", frameon=False)
+    return fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.0),
+                      ncols=max(ncols, 1), fontsize="small", frameon=False)
+
+
+def _fixed_layout(fig, left=0.95, right=0.25, top=0.5, xlabel=0.55, hgap=0.3, wgap=0.95):
+    """Margins in inches for a figure without a layout engine (what :func:`save_all`
+    draws: the constrained layout costs a second drawing pass per figure, about a third
+    of the time). ``xlabel``: room under the lowest axes for tick labels and x label, the
+    figure legend below that; ``hgap`` / ``wgap``: room between rows / columns."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    if not fig.axes:
+        return
+    if not isinstance(fig.canvas, FigureCanvasAgg):
+        FigureCanvasAgg(fig)
+    width, height = fig.get_size_inches()
+    legend = 0.0
+    if fig.legends:
+        renderer = fig.canvas.get_renderer()
+        legend = fig.legends[0].get_window_extent(renderer).height / fig.dpi
+    grid = fig.axes[0].get_subplotspec().get_gridspec()
+    nrows, ncols = grid.get_geometry()
+    inner_w = width - left - right
+    inner_h = height - top - xlabel - legend
+    fig.subplots_adjust(
+        left=left / width, right=1.0 - right / width, top=1.0 - top / height,
+        bottom=(xlabel + legend) / height,
+        wspace=wgap * ncols / max(inner_w - (ncols - 1) * wgap, 1e-3),
+        hspace=hgap * nrows / max(inner_h - (nrows - 1) * hgap, 1e-3))
+
+
+def _metrics_window_patch(start):
+    from matplotlib.patches import Patch
+
+    return Patch(facecolor=_OUTSIDE_METRICS["color"], edgecolor="0.7",
+                 label=f"t < {start:g} s: before the metrics window")
+
+
+def _shade_before_metrics(axes, runs, window, window_start):
+    """Shade t < metrics start on time axes; returns the legend proxy (or None)."""
+    start = _window_start(runs[0], window_start)
+    t = np.asarray(runs[0].time)
+    if t.size == 0:
+        return None
+    lo = t[0] if window is None else max(t[0], window[0])
+    hi = t[-1] if window is None else min(t[-1], window[1])
+    if start <= lo:
+        return None
+    for ax in axes:
+        ax.axvspan(lo, min(start, hi), **_OUTSIDE_METRICS)
+    return _metrics_window_patch(start)
+
+
+def _max_ticks(n):
+    from matplotlib.ticker import MaxNLocator
+
+    return MaxNLocator(nbins=n)
+
+
+def _amplitude_order(values):
+    """zorders: the widest trace at the back, the narrowest in front (none hides another)."""
+    spread = [float(np.nanstd(v)) if np.size(v) else 0.0 for v in values]
+    order = np.argsort(spread)[::-1]
+    z = np.empty(len(values))
+    z[order] = 2.0 + np.arange(len(values)) * 0.01
+    return z
+
+
+# ---- time series --------------------------------------------------------------------------
+
+def plot_position(runs, labels: Sequence[str] | None = None, *, window=None, fig=None,
+                  axes=None, reference: bool = True, window_start=None):
+    """X, Y, Z [m] against time [s], the reference in black (thesis Figs 8.3-8.5).
+
+    The reference drawn is the first run's (the presets share it); ``window=(t0, t1)``
+    restricts the time axis [s]; the time before the metrics window (``window_start``,
+    default the run's ``metrics_window_start``) is shaded.
+    """
+    runs, labels = _runs(runs, labels)
+    fig, axes = _axes(fig, axes, 3, 3, 1, _FIGSIZE["position"])
+    for k, ax in enumerate(axes):
+        for i, (r, lab) in enumerate(zip(runs, labels)):
+            t, m = _window(r, window)
+            _trace(ax, t, np.asarray(r.position)[m, k], color=f"C{i}", lw=1.0, label=lab)
+        if reference:
+            t, m = _window(runs[0], window)
+            _trace(ax, t, np.asarray(runs[0].reference_position)[m, k], label="reference",
+                   **_REFERENCE)
+        ax.set_ylabel(f"{_AXES[k]} [m]")
+    patch = _shade_before_metrics(axes, runs, window, window_start)
+    axes[-1].set_xlabel("time [s]")
+    _figure_legend(fig, axes, [patch] if patch else ())
+    axes[0].set_title("position")
+    return fig
+
+
+def plot_position_error(runs, labels: Sequence[str] | None = None, *, window=None, fig=None,
+                        axes=None, window_start=None):
+    """Tracking errors e = reference - truth for X, Y, Z [m] against time [s]
+    (thesis Fig 8.6), with each run's RMS per axis over the metrics window
+    t >= window_start in the legend (default: the run's ``metrics_window_start``,
+    the tables' window); the time before it is shaded."""
+    runs, labels = _runs(runs, labels)
+    fig, axes = _axes(fig, axes, 3, 3, 1, _FIGSIZE["position_error"])
+    texts = []
+    for r, lab in zip(runs, labels):
+        m = _metrics(r, window_start)
+        if m is None:
+            texts.append(lab)
+        else:
+            rms = "/".join(f"{m['rms'][key]:.3g}" for key in "xyz")
+            texts.append(f"{lab} (RMS X/Y/Z {rms} m)")
+    for k, ax in enumerate(axes):
+        for i, (r, text) in enumerate(zip(runs, texts)):
+            t, m = _window(r, window)
+            e = np.asarray(r.reference_position)[m, k] - np.asarray(r.position)[m, k]
+            _trace(ax, t, e, color=f"C{i}", lw=1.0, label=text)
+        ax.axhline(0.0, **_REFERENCE)
+        ax.set_ylabel(f"e_{_AXES[k]} [m]")
+    patch = _shade_before_metrics(axes, runs, window, window_start)
+    axes[-1].set_xlabel("time [s]")
+    _figure_legend(fig, axes, [patch] if patch else (), ncols=1 if len(runs) > 1 else 2)
+    axes[0].set_title("position error (reference - truth)")
+    return fig
+
+
+def plot_error_distribution(runs, labels: Sequence[str] | None = None, *, window_start=None,
+                            fig=None, axes=None, bins: int = 60):
+    """How the tracking error is distributed over the metrics window (t >= window_start,
+    default the run's ``metrics_window_start``): histograms of e_X, e_Y, e_Z [m] (as
+    densities, common bins) and the fraction of samples with |e| <= x (3-D error norm),
+    each run's RMS and 95th percentile of |e| in the legend. For any reference; the
+    tracking runs' counterpart of :func:`plot_hover_scatter`."""
+    runs, labels = _runs(runs, labels)
+    if axes is None:
+        fig = _new_figure(fig, _FIGSIZE["error_distribution"])
+        axes = list(fig.subplots(2, 2, squeeze=False).ravel())  # X, Y / Z, |e|
+    else:
+        axes = list(np.ravel(axes))
+        if len(axes) != 4:
+            raise ValueError(f"axes must hold 4 axes (got {len(axes)})")
+        fig = axes[0].figure
+    hist_axes, cdf_ax = axes[:3], axes[3]
+    errors = []
+    for r in runs:
+        t = np.asarray(r.time)
+        inside = t >= _window_start(r, window_start)
+        errors.append(np.asarray(r.reference_position)[inside] - np.asarray(r.position)[inside])
+    for k, ax in enumerate(hist_axes):
+        values = [e[:, k] for e in errors if e.shape[0]]
+        edges = (np.histogram_bin_edges(np.concatenate(values), bins=bins) if values else bins)
+        for i, (e, lab) in enumerate(zip(errors, labels)):
+            if e.shape[0]:
+                # the first run widest: identical histograms still show both colours
+                ax.hist(e[:, k], bins=edges, density=True, histtype="step",
+                        lw=2.2 - 1.2 * i / max(len(runs) - 1, 1), color=f"C{i}", label=lab)
+        ax.axvline(0.0, color="k", lw=0.8, ls="--")
+        ax.xaxis.set_major_locator(_max_ticks(5))
+        ax.set_xlabel(f"e_{_AXES[k]} [m]")
+        ax.set_ylabel("density [1/m]")
+    for i, (e, lab) in enumerate(zip(errors, labels)):
+        if not e.shape[0]:
+            cdf_ax.plot([], [], color=f"C{i}",
+                        label=f"{lab}: no samples at t >= {_window_start(runs[i], window_start):g} s")
+            continue
+        norm = np.sort(np.linalg.norm(e, axis=1))
+        frac = np.arange(1, norm.size + 1) / norm.size
+        p95 = float(np.quantile(norm, 0.95))
+        rms = float(np.sqrt(np.mean(norm ** 2)))
+        td, yd = minmax_decimate(frac, norm)  # monotone: decimation keeps the curve
+        cdf_ax.plot(yd, td, color=f"C{i}", lw=2.2 - 1.2 * i / max(len(runs) - 1, 1),
+                    label=f"{lab}: RMS |e| {rms:.3g} m, 95 % <= {p95:.3g} m")
+        cdf_ax.plot([p95], [0.95], "o", color=f"C{i}", ms=4)
+    cdf_ax.axhline(0.95, color="0.6", lw=0.8, ls=":")
+    cdf_ax.set_xlabel("|e| (3-D) [m]")
+    cdf_ax.set_ylabel("fraction of samples [-]")
+    cdf_ax.set_ylim(0.0, 1.02)
+    start = _window_start(runs[0], window_start)
+    fig.suptitle(f"position error over the metrics window (t >= {start:g} s)")
+    # the legend names the runs once (the histograms share the colours)
+    _figure_legend(fig, [cdf_ax], ncols=1)
+    return fig
 
 
 def plot_trajectory_3d(runs, labels: Sequence[str] | None = None, *, fig=None, ax=None,
                        reference: bool = True):
     """The 3-D path [m], the reference in black (thesis Fig 8.7)."""
-    from matplotlib.figure import Figure
-
     runs, labels = _runs(runs, labels)
     if ax is None:
-        fig = fig if fig is not None else Figure(figsize=(7.0, 6.0), layout="constrained")
+        fig = _new_figure(fig, _FIGSIZE["trajectory_3d"])
         ax = fig.add_subplot(projection="3d")
     fig = ax.figure
+
+    def thin(p):  # a smooth path: every k-th point is enough for the pixels
+        step = max(1, p.shape[0] // (2 * ENVELOPE_BINS))
+        return p if step == 1 else np.vstack([p[::step], p[-1:]])
+
     for i, (r, lab) in enumerate(zip(runs, labels)):
-        p = np.asarray(r.position)
+        p = thin(np.asarray(r.position))
         ax.plot(p[:, 0], p[:, 1], p[:, 2], color=f"C{i}", lw=1.0, label=lab)
     if reference:
-        p = np.asarray(runs[0].reference_position)
+        p = thin(np.asarray(runs[0].reference_position))
         ax.plot(p[:, 0], p[:, 1], p[:, 2], label="reference", **_REFERENCE)
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m]")
     ax.set_zlabel("Z [m]")
     ax.set_title("3-D trajectory")
-    _legend(ax, runs)
+    _figure_legend(fig, [ax])
     return fig
 
 
@@ -219,91 +497,367 @@ def _with_truth(ax, runs, labels, window, column, series, truth, scale=1.0,
     """Each run's series; its own truth/reference in black (one run) or dashed in its colour."""
     for i, (r, lab) in enumerate(zip(runs, labels)):
         t, m = _window(r, window)
-        ax.plot(t, scale * np.asarray(getattr(r, series))[m, column], color=f"C{i}", lw=1.0,
-                label=lab)
+        _trace(ax, t, scale * np.asarray(getattr(r, series))[m, column], color=f"C{i}",
+               lw=1.0, label=lab)
         ref = scale * np.asarray(getattr(r, truth))[m, column]
         if len(runs) == 1:
-            ax.plot(t, ref, label=truth_label, **_REFERENCE)
+            _trace(ax, t, ref, label=truth_label, **_REFERENCE)
         else:
-            ax.plot(t, ref, color=f"C{i}", lw=0.8, ls="--", alpha=0.8,
-                    label=f"{lab} {truth_label}")
+            _trace(ax, t, ref, color=f"C{i}", lw=0.8, ls="--", alpha=0.8,
+                   label=f"{lab} {truth_label}")
 
 
 def plot_attitude(runs, labels: Sequence[str] | None = None, *, window=None, fig=None,
-                  axes=None):
+                  axes=None, window_start=None):
     """Roll, pitch, yaw [deg] against time [s] with the (filtered) attitude reference
-    (thesis Figs 8.8-8.10)."""
+    (thesis Figs 8.8-8.10); the time before the metrics window is shaded."""
     runs, labels = _runs(runs, labels)
-    fig, axes = _axes(fig, axes, 3, 3, 1, (8.0, 7.0))
+    fig, axes = _axes(fig, axes, 3, 3, 1, _FIGSIZE["attitude"])
     for k, ax in enumerate(axes):
         _with_truth(ax, runs, labels, window, k, "euler", "euler_reference",
                     scale=180.0 / np.pi)
         ax.set_ylabel(f"{_ANGLES[k]} [deg]")
+    patch = _shade_before_metrics(axes, runs, window, window_start)
     axes[-1].set_xlabel("time [s]")
-    _legend(axes[0], runs)
+    _figure_legend(fig, axes, [patch] if patch else (), ncols=2 if len(runs) > 1 else 3)
     axes[0].set_title("attitude")
     return fig
 
 
-def plot_disturbance(runs, labels: Sequence[str] | None = None, *, window=None, fig=None,
-                     axes=None):
+# ---- dense channels: the whole run beside a zoomed window ---------------------------------
+
+def _zoom_window(runs, window, window_start, zoom):
+    """The zoomed time window (t0, t1) or None: ``zoom`` as given; True / None: a
+    ZOOM_SECONDS window centred in the metrics window when the plotted span is longer
+    than 3 zooms; False: none."""
+    if zoom is False:
+        return None
+    if zoom is not None and zoom is not True:
+        t0, t1 = (float(v) for v in zoom)
+        if not t1 > t0:
+            raise ValueError(f"zoom ({zoom!r}) must be (t0, t1) with t1 > t0 [s]")
+        return t0, t1
+    t = np.asarray(runs[0].time)
+    if t.size == 0:
+        return None
+    lo = t[0] if window is None else max(t[0], window[0])
+    hi = t[-1] if window is None else min(t[-1], window[1])
+    if hi - lo <= 3.0 * ZOOM_SECONDS and zoom is None:
+        return None
+    centre = 0.5 * (max(lo, _window_start(runs[0], window_start)) + hi)
+    centre = min(max(centre, lo + 0.5 * ZOOM_SECONDS), hi - 0.5 * ZOOM_SECONDS)
+    return centre - 0.5 * ZOOM_SECONDS, centre + 0.5 * ZOOM_SECONDS
+
+
+def _shorter(zoom, fraction):
+    centre, half = 0.5 * (zoom[0] + zoom[1]), 0.5 * fraction * (zoom[1] - zoom[0])
+    return centre - half, centre + half
+
+
+def _dense_axes(fig, axes, groups, rows, zoom, figsize):
+    """Axes for channel groups (columns) of ``rows`` channels each, every channel with a
+    zoom panel to the right of its whole-run panel when ``zoom``. Returns
+    (fig, overview axes, zoom axes or [None, ...]) in channel order."""
+    n = groups * rows
+    if axes is not None:
+        axes = list(np.ravel(axes))
+        want = 2 * n if zoom is not None else n
+        if len(axes) != want:
+            raise ValueError(f"axes must hold {want} axes ({n} channels"
+                             f"{', then their zoom panels' if zoom is not None else ''}; "
+                             f"got {len(axes)})")
+        return axes[0].figure, axes[:n], (axes[n:] if zoom is not None else [None] * n)
+    fig = _new_figure(fig, figsize)
+    cols = groups * (2 if zoom is not None else 1)
+    ratios = [3.0, 1.3] * groups if zoom is not None else [1.0] * groups
+    grid = fig.subplots(rows, cols, squeeze=False, gridspec_kw={"width_ratios": ratios})
+    step = 2 if zoom is not None else 1
+    overview = [grid[r, g * step] for g in range(groups) for r in range(rows)]
+    zooms = ([grid[r, g * step + 1] for g in range(groups) for r in range(rows)]
+             if zoom is not None else [None] * n)
+    for ax in overview[1:]:
+        ax.sharex(overview[0])
+    for g in range(groups):
+        for r in range(rows - 1):
+            overview[g * rows + r].tick_params(labelbottom=False)
+            if zoom is not None:
+                zooms[g * rows + r].tick_params(labelbottom=False)
+    return fig, overview, zooms
+
+
+def minmax_envelope(t, y, bins: int = ENVELOPE_BINS):
+    """Per block of samples (``bins`` blocks): the block's mid time, minimum and maximum.
+
+    Returns
+    -------
+    (t_mid, lower, upper) : tuple of numpy.ndarray
+        One value per block; a trace of at most ``2 * bins`` samples gives one block per
+        sample (lower = upper = the sample).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if t.ndim != 1 or y.shape != t.shape:
+        raise ValueError(f"t {t.shape} and y {y.shape} must be 1-D arrays of the same length")
+    n = t.size
+    if n <= 2 * bins:
+        return t, y, y
+    block = -(-n // int(bins))
+    blocks = -(-n // block)
+    pad = blocks * block - n
+    grid = np.pad(y, (0, pad), mode="edge").reshape(blocks, block)
+    times = np.pad(t, (0, pad), mode="edge").reshape(blocks, block)
+    return 0.5 * (times[:, 0] + times[:, -1]), grid.min(axis=1), grid.max(axis=1)
+
+
+def _band(ax, t, y, color, label, zorder, alpha=0.3):
+    """The trace as its min/max envelope: a translucent band with an opaque edge, so
+    overlapping runs all stay visible (a smooth stretch is a thin line)."""
+    from matplotlib.colors import to_rgba
+
+    tm, lo, hi = minmax_envelope(t, y, _BAND_BINS)
+    return ax.fill_between(tm, lo, hi, facecolor=to_rgba(color, alpha),
+                           edgecolor=to_rgba(color, 0.85), lw=0.5, zorder=zorder, label=label)
+
+
+def _same_truth(values, tolerance=0.02) -> bool:
+    """True if the runs' true signals differ by less than ``tolerance`` of their range."""
+    if len(values) < 2 or len({v.size for v in values}) > 1:
+        return len(values) < 2
+    stack = np.vstack(values)
+    span = float(np.ptp(stack)) or 1.0
+    return float(np.max(np.ptp(stack, axis=0))) <= tolerance * span
+
+
+def _draw_dense(ax, zax, zoom, runs, labels, window, series, column, truth=None,
+                truth_label="true", skip=()):
+    """One dense channel. Whole run: each run's min/max envelope as a translucent band
+    with an opaque edge, the true signal's as a grey band behind them. Zoom: raw samples,
+    the widest run at the back and drawn widest; the true signal black dashed (one line
+    when the runs' truths agree to 2 % of their range, else each run's in its colour)."""
+    drawn = [i for i in range(len(runs)) if i not in skip]
+    values = [np.asarray(getattr(runs[i], series))[_window(runs[i], window)[1], column]
+              for i in drawn]
+    z = _amplitude_order(values)
+    widths = np.linspace(1.8, 0.9, len(drawn)) if len(drawn) > 1 else [1.0]
+    order = np.argsort(z)
+    width_of = {drawn[j]: widths[rank] for rank, j in enumerate(order)}
+    if truth is not None:
+        t, m = _window(runs[0], window)
+        truths = [np.asarray(getattr(r, truth))[_window(r, window)[1], column] for r in runs]
+        lo = np.min(np.vstack(truths), axis=0) if _same_length(truths) else truths[0]
+        hi = np.max(np.vstack(truths), axis=0) if _same_length(truths) else truths[0]
+        tm, lo_env, _ = minmax_envelope(t, lo, _BAND_BINS)
+        _, _, hi_env = minmax_envelope(t, hi, _BAND_BINS)
+        ax.fill_between(tm, lo_env, hi_env, facecolor="0.72", edgecolor="0.45", lw=0.6,
+                        zorder=1.5, label=f"{truth_label} (every run)" if len(runs) > 1
+                        else truth_label)
+    for j, i in enumerate(drawn):
+        t, m = _window(runs[i], window)
+        _band(ax, t, values[j], f"C{i}", labels[i], z[j])
+    if zax is None:
+        return
+    for j, i in enumerate(drawn):
+        t, m = _window(runs[i], zoom)
+        zax.plot(t, np.asarray(getattr(runs[i], series))[m, column], color=f"C{i}",
+                 lw=width_of[i], alpha=0.85, zorder=z[j], label=labels[i])
+    if truth is None:
+        return
+    zoomed = [(r, *_window(r, zoom)) for r in runs]
+    ztruths = [np.asarray(getattr(r, truth))[m, column] for r, _, m in zoomed]
+    if _same_truth(ztruths):
+        zax.plot(zoomed[0][1], ztruths[0], color="k", lw=0.9, ls="--", zorder=3,
+                 label=truth_label)
+    else:
+        for i, ((r, t, m), y) in enumerate(zip(zoomed, ztruths)):
+            zax.plot(t, y, color=f"C{i}", lw=0.8, ls="--", zorder=3,
+                     label=f"{labels[i]} {truth_label}")
+
+
+def _same_length(values) -> bool:
+    return len({np.size(v) for v in values}) == 1
+
+
+def _no_observer_note(ax, names, which):
+    """Say in the panel that some runs have no observer on this channel (so nothing of
+    theirs is drawn), rather than a flat zero line."""
+    text = (f"no {which} DOB: nothing fed forward" if names is None
+            else f"no {which} DOB in {', '.join(names)}")
+    ax.text(0.01, 0.97, text, transform=ax.transAxes, ha="left", va="top",
+            fontsize="x-small", color="0.2", zorder=10,
+            bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="0.7", alpha=0.8))
+
+
+def _without_observer(run, slot) -> bool:
+    """True if the run's scenario has no observer on this DOB slot (mode 'none')."""
+    scenario = getattr(run, "scenario", None)
+    if scenario is None:
+        return False
+    return getattr(scenario, slot).mode.name == "none"
+
+
+def plot_disturbance(runs, labels: Sequence[str] | None = None, *, window=None, zoom=None,
+                     window_start=None, fig=None, axes=None):
     """True lumped disturbance and what the control laws fed forward (the DOB estimate),
     per channel: D_X, D_Y, D_Z [m/s^2] (left), D_phi, D_theta, D_psi [rad/s^2] (right)
-    (thesis Figs 8.11-8.13). The eq 8.2 attitude harmonics reach 75 Hz: pass
-    ``window=(t0, t0 + 0.5)`` to see them."""
+    (thesis Figs 8.11-8.13).
+
+    Beside each whole-run panel (min/max envelopes) a zoom panel shows raw samples of
+    ``zoom=(t0, t1)`` [s] (default: 1 s in the middle of the metrics window when more than
+    3 s are plotted; the attitude channels, whose eq 8.2 harmonics reach 75 Hz, get its
+    middle fifth; ``zoom=False``: none). A run without an observer on a channel
+    (DOB mode 'none', e.g. the chapter 6 stack's attitude channels) has nothing fed
+    forward there: no estimate is drawn and the panel says so.
+
+    ``axes``: 6 axes (channel order), or 12 with a zoom (the 6 whole-run panels, then
+    their 6 zoom panels).
+    """
     runs, labels = _runs(runs, labels)
-    fig, axes = _axes(fig, axes, 6, 3, 2, (11.0, 7.5))
-    for k, ax in enumerate(axes):
-        _with_truth(ax, runs, labels, window, k, "disturbance_estimate", "disturbance",
-                    truth_label="true")
-        ax.set_ylabel(f"{_DISTURBANCE_NAMES[k]} [{_DISTURBANCE_UNITS[k]}]")
-    for ax in (axes[2], axes[5]):
-        ax.set_xlabel("time [s]")
+    zoom = _zoom_window(runs, window, window_start, zoom if axes is None or zoom is not None
+                        else False)
+    fig, overview, zooms = _dense_axes(fig, axes, 2, 3, zoom, _FIGSIZE["disturbance"] if zoom
+                                       else (11.0, 7.5))
+    for k in range(6):
+        slot, which = ("position_dob", "position") if k < 3 else ("attitude_dob", "attitude")
+        missing = [i for i, r in enumerate(runs) if _without_observer(r, slot)]
+        zwin = zoom if zoom is None or k < 3 else _shorter(zoom, 0.2)
+        _draw_dense(overview[k], zooms[k], zwin, runs, labels, window, "disturbance_estimate",
+                    k, truth="disturbance", truth_label="true", skip=missing)
+        if missing:
+            names = None if len(missing) == len(runs) else [labels[i] for i in missing]
+            _no_observer_note(overview[k], names, which)
+        unit = f"{_DISTURBANCE_NAMES[k]} [{_DISTURBANCE_UNITS[k]}]"
+        overview[k].set_ylabel(unit)
+        if zooms[k] is not None:
+            zooms[k].set_xlim(*zwin)
+            zooms[k].set_ylabel(unit)
+    patch = _shade_before_metrics(overview, runs, window, window_start)
+    for k in (2, 5):
+        overview[k].set_xlabel("time [s]")
+        if zooms[k] is not None:
+            zooms[k].set_xlabel("time [s] (zoom)")
+    panels = overview + [z for z in zooms if z is not None]
     # one run: label the estimate as such
     if len(runs) == 1:
-        for ax in axes:
-            ax.lines[0].set_label(f"{labels[0]} estimate")
-    _legend(axes[0], runs)
-    axes[0].set_title("lumped disturbance: true vs fed forward (position)")
-    axes[3].set_title("(attitude)")
+        for ax in panels:
+            for artist in list(ax.lines) + list(ax.collections):
+                if artist.get_label() == labels[0]:
+                    artist.set_label(f"{labels[0]} estimate")
+    _figure_legend(fig, panels, [patch] if patch else (), ncols=3)
+    overview[0].set_title("position channels: true vs fed forward (DOB estimate)")
+    none_attitude = all(_without_observer(r, "attitude_dob") for r in runs)
+    overview[3].set_title("attitude channels" + (": no attitude DOB, true only"
+                                                 if none_attitude else ""))
+    if zoom is not None:
+        zooms[0].set_title(f"zoom {zoom[0]:.2f}-{zoom[1]:.2f} s")
+        z3 = _shorter(zoom, 0.2)
+        zooms[3].set_title(f"zoom {z3[0]:.2f}-{z3[1]:.2f} s")
     return fig
 
 
-def plot_controls(runs, labels: Sequence[str] | None = None, *, window=None, fig=None,
-                  axes=None):
-    """Realised control efforts U1 [N], U2..U4 [N m] against time [s] (thesis Fig 8.14)."""
+def plot_controls(runs, labels: Sequence[str] | None = None, *, window=None, zoom=None,
+                  window_start=None, fig=None, axes=None):
+    """Realised control efforts U1 [N], U2..U4 [N m] against time [s] (thesis Fig 8.14),
+    the whole run (min/max envelopes) beside a zoom of raw samples (``zoom=(t0, t1)``;
+    default 1 s in the middle of the metrics window when more than 3 s are plotted;
+    ``zoom=False``: none). ``axes``: 4 axes, or 8 with a zoom (whole-run, then zoom)."""
     runs, labels = _runs(runs, labels)
-    fig, axes = _axes(fig, axes, 4, 4, 1, (8.0, 8.0))
-    for k, ax in enumerate(axes):
-        for i, (r, lab) in enumerate(zip(runs, labels)):
-            t, m = _window(r, window)
-            ax.plot(t, np.asarray(r.controls)[m, k], color=f"C{i}", lw=0.8, label=lab)
+    zoom = _zoom_window(runs, window, window_start, zoom if axes is None or zoom is not None
+                        else False)
+    fig, overview, zooms = _dense_axes(fig, axes, 1, 4, zoom, _FIGSIZE["controls"] if zoom
+                                       else (8.0, 8.0))
+    for k in range(4):
+        _draw_dense(overview[k], zooms[k], zoom, runs, labels, window, "controls", k)
         name, unit = _CONTROLS[k]
-        ax.set_ylabel(f"{name} [{unit}]")
-    axes[-1].set_xlabel("time [s]")
-    _legend(axes[0], runs)
-    axes[0].set_title("control efforts (realised)")
+        overview[k].set_ylabel(f"{name} [{unit}]")
+        if zooms[k] is not None:
+            zooms[k].set_xlim(*zoom)
+            zooms[k].set_ylabel(f"{name} [{unit}]")
+    patch = _shade_before_metrics(overview, runs, window, window_start)
+    overview[-1].set_xlabel("time [s]")
+    if zooms[-1] is not None:
+        zooms[-1].set_xlabel("time [s] (zoom)")
+        zooms[0].set_title(f"zoom {zoom[0]:.2f}-{zoom[1]:.2f} s")
+    _figure_legend(fig, overview + [z for z in zooms if z is not None],
+                   [patch] if patch else ())
+    overview[0].set_title("control efforts (realised)")
     return fig
+
+
+# ---- hover only ---------------------------------------------------------------------------
+
+def _inside_support_octagon(pts: np.ndarray) -> np.ndarray:
+    """Points strictly inside the polygon of the extreme points in 8 directions (they lie
+    on the hull, in counter-clockwise order): such points cannot be hull vertices, so the
+    hull loop need not look at them (Akl-Toussaint)."""
+    angles = np.arange(8) * (np.pi / 4)
+    support = np.argmax(pts @ np.vstack([np.cos(angles), np.sin(angles)]), axis=0)
+    ring = [k for i, k in enumerate(support) if i == 0 or k != support[i - 1]]
+    if len(ring) > 1 and ring[-1] == ring[0]:
+        ring.pop()
+    if len(ring) < 3:
+        return np.zeros(len(pts), dtype=bool)
+    inside = np.ones(len(pts), dtype=bool)
+    for a, b in zip(ring, ring[1:] + ring[:1]):
+        ex, ey = pts[b] - pts[a]
+        inside &= ex * (pts[:, 1] - pts[a, 1]) - ey * (pts[:, 0] - pts[a, 0]) > 0
+    return inside
+
+
+def _hull(points: np.ndarray) -> np.ndarray:
+    """Vertices of the convex hull of 2-D points, closed (first vertex repeated), by
+    Andrew's monotone chain; what the metrics' xy_hull_area measures."""
+    pts = np.asarray(points, dtype=float)
+    if len(pts) > 64:
+        pts = pts[~_inside_support_octagon(pts)]
+    pts = np.unique(pts, axis=0)
+    if len(pts) < 3:
+        return np.vstack([pts, pts[:1]])
+
+    def half(seq):
+        chain = []
+        for p in seq:
+            while len(chain) >= 2:
+                (ax_, ay), (bx, by) = chain[-2], chain[-1]
+                if (bx - ax_) * (p[1] - ay) - (by - ay) * (p[0] - ax_) <= 0:
+                    chain.pop()
+                else:
+                    break
+            chain.append(tuple(p))
+        return chain
+
+    lower, upper = half(pts), half(pts[::-1])
+    ring = lower[:-1] + upper[:-1]
+    return np.array(ring + ring[:1])
 
 
 def plot_hover_scatter(runs, labels: Sequence[str] | None = None, *, window_start=None,
                        fig=None, ax=None):
-    """X-Y positions [m] over the metrics window (t >= window_start; default 5 s, or a
-    quarter of a run shorter than 10 s), each run's convex-hull area (the metrics'
-    ``xy_hull_area``) in the legend, the reference point in black."""
-    from matplotlib.figure import Figure
+    """X-Y positions [m] over the metrics window (t >= window_start; default the run's
+    ``metrics_window_start``) with each run's convex hull drawn and its area (the
+    metrics' ``xy_hull_area``) in the legend, the reference point in black.
+
+    Hover runs only (reference kind ``'hover'``): the area a tracking run sweeps says
+    nothing about how well it tracks, so a tracking run is refused with ValueError (use
+    :func:`plot_position_error` / :func:`plot_error_distribution`)."""
     from matplotlib.lines import Line2D
 
     runs, labels = _runs(runs, labels)
+    for r, lab in zip(runs, labels):
+        kind = reference_kind(r)
+        if kind != "hover":
+            raise ValueError(
+                f"plot_hover_scatter draws hover runs only (reference kind 'hover'); run "
+                f"{lab!r} has reference kind {kind!r}: use plot_position_error or "
+                "plot_error_distribution for tracking runs")
     if ax is None:
-        fig = fig if fig is not None else Figure(figsize=(6.5, 6.0), layout="constrained")
+        fig = _new_figure(fig, _FIGSIZE["hover_scatter"])
         ax = fig.add_subplot()
     fig = ax.figure
     handles = []
     for i, (r, lab) in enumerate(zip(runs, labels)):
-        start = _metrics_window(r, window_start)
+        start = _window_start(r, window_start)
         t = np.asarray(r.time)
-        p = np.asarray(r.position)[t >= start]
+        p = np.asarray(r.position)[t >= start, :2]
         m = _metrics(r, start)
         log = getattr(r, "log", r)
         if m is not None:
@@ -311,50 +865,108 @@ def plot_hover_scatter(runs, labels: Sequence[str] | None = None, *, window_star
         elif log.diverged:
             text = f"{lab}: diverged at t = {log.divergence_time:.2f} s"
         else:
-            text = f"{lab}: no samples after t = {start:g} s"
-        ax.plot(p[:, 0], p[:, 1], ".", ms=1.5, color=f"C{i}", alpha=0.6)
-        handles.append(Line2D([], [], ls="", marker="o", ms=6, color=f"C{i}", label=text))
+            text = f"{lab}: no samples at t >= {start:g} s"
+        if p.shape[0]:
+            # the track is smooth: a few thousand of its points draw it as well as all of
+            # them; the hull outline is that of every sample
+            step = max(1, p.shape[0] // 4000)
+            track = np.vstack([p[::step], p[-1:]])
+            ax.plot(track[:, 0], track[:, 1], "-", lw=0.7, color=f"C{i}", alpha=0.55,
+                    zorder=2)
+            hull = _hull(p)
+            ax.plot(hull[:, 0], hull[:, 1], color=f"C{i}", lw=1.2, zorder=3, gid="hull")
+        handles.append(Line2D([], [], ls="-", marker="o", ms=5, lw=1.2, color=f"C{i}",
+                              label=text))
     ref = np.asarray(runs[0].reference_position)
-    t0 = np.asarray(runs[0].time) >= _metrics_window(runs[0], window_start)
-    ax.plot(ref[t0, 0], ref[t0, 1], "+", color="k", ms=12, mew=2)
+    t0 = np.asarray(runs[0].time) >= _window_start(runs[0], window_start)
+    if np.any(t0):
+        ax.plot(ref[t0, 0][:1], ref[t0, 1][:1], "+", color="k", ms=12, mew=2, zorder=4)
     handles.append(Line2D([], [], ls="", marker="+", ms=10, mew=2, color="k",
                           label="reference"))
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m]")
-    ax.set_title("hover: X-Y track")
-    # legend proxies: the track's dots are too small to show in a legend
-    ax.legend(handles=handles, fontsize="small")
+    start = _window_start(runs[0], window_start)
+    ax.set_title(f"hover: X-Y track over t >= {start:g} s and its convex hull")
+    # legend proxies (the dots are too small to show in a legend), below the axes
+    _bottom_legend(fig, handles, [h.get_label() for h in handles], 1)
     return fig
 
 
 # ---- all at once --------------------------------------------------------------------------
 
-_ALL = (("position", plot_position), ("position_error", plot_position_error),
-        ("trajectory_3d", plot_trajectory_3d), ("attitude", plot_attitude),
-        ("disturbance", plot_disturbance), ("controls", plot_controls),
-        ("hover_scatter", plot_hover_scatter))
+_PLOTS = {"position": plot_position, "position_error": plot_position_error,
+          "error_distribution": plot_error_distribution,
+          "trajectory_3d": plot_trajectory_3d, "attitude": plot_attitude,
+          "disturbance": plot_disturbance, "controls": plot_controls,
+          "hover_scatter": plot_hover_scatter}
+
+#: Every figure save_all can draw, in the order it draws them.
+FIGURE_NAMES = tuple(_PLOTS)
+
+_FIGSIZE = {"position": (8.0, 7.5), "position_error": (8.0, 7.5),
+            "error_distribution": (9.0, 7.5), "trajectory_3d": (7.0, 6.5),
+            "attitude": (8.0, 7.5), "disturbance": (15.0, 8.5), "controls": (11.0, 9.0),
+            "hover_scatter": (6.5, 7.0)}
+
+# save_all's margins [in] where the defaults of _fixed_layout do not fit
+_MARGINS = {"error_distribution": {"hgap": 0.75, "wgap": 0.95, "top": 0.55},
+            "trajectory_3d": {"left": 0.3, "right": 0.3, "xlabel": 0.2},
+            "hover_scatter": {"left": 0.9, "xlabel": 0.6},
+            "disturbance": {"wgap": 0.95, "hgap": 0.25},
+            "controls": {"wgap": 0.95, "hgap": 0.25}}
+
+#: What each figure applies to: hover runs only, tracking runs only, or any.
+_APPLIES = {"hover_scatter": "hover", "error_distribution": "tracking"}
+
+
+def figure_names(runs) -> list[str]:
+    """The figures :func:`save_all` draws for these runs, by their reference kind:
+    hover runs get the X-Y track and its hull area (``hover_scatter``); tracking runs
+    (or a mix) get the error distribution (``error_distribution``) instead."""
+    runs, _ = _runs(runs, None)
+    hover = all(reference_kind(r) == "hover" for r in runs)
+    return [n for n in FIGURE_NAMES
+            if _APPLIES.get(n) is None or _APPLIES[n] == ("hover" if hover else "tracking")]
 
 
 def save_all(runs, directory, labels: Sequence[str] | None = None, *, prefix: str = "",
              dpi: int = 120, which: Iterable[str] | None = None) -> list[Path]:
-    """Draw every figure of this module for ``runs`` and write ``<prefix><name>.png`` into
-    ``directory`` (created if missing); returns the paths written, in the order
-    position, position_error, trajectory_3d, attitude, disturbance, controls,
-    hover_scatter (``which`` selects a subset by name)."""
+    """Draw the figures of this module that apply to ``runs`` and write
+    ``<prefix><name>.png`` into ``directory`` (created if missing); returns the paths
+    written, in the order of :data:`FIGURE_NAMES`.
+
+    Which figures: :func:`figure_names` (chosen by the runs' reference kind: hover runs
+    get ``hover_scatter``, tracking runs ``error_distribution``); ``which`` selects a
+    subset by name, and naming a figure that does not apply (``hover_scatter`` for a
+    tracking run) raises ValueError. The figures are not registered with pyplot (nothing
+    is shown, nothing stays open).
+    """
+    from matplotlib.figure import Figure
+
     runs, labels = _runs(runs, labels)
-    names = [n for n, _ in _ALL]
-    chosen = names if which is None else list(which)
-    unknown = [n for n in chosen if n not in names]
+    applicable = figure_names(runs)
+    chosen = applicable if which is None else list(which)
+    unknown = [n for n in chosen if n not in FIGURE_NAMES]
     if unknown:
-        raise ValueError(f"which ({unknown!r}) must name figures among {', '.join(names)}")
+        raise ValueError(f"which ({unknown!r}) must name figures among "
+                         f"{', '.join(FIGURE_NAMES)}")
+    refused = [n for n in chosen if n not in applicable]
+    if refused:
+        kinds = sorted({reference_kind(r) for r in runs})
+        raise ValueError(f"which ({refused!r}) names figures that do not apply to runs of "
+                         f"reference kind {', '.join(kinds)}; these do: "
+                         f"{', '.join(applicable)}")
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, plot in _ALL:
+    for name in FIGURE_NAMES:
         if name not in chosen:
             continue
-        fig = plot(runs, labels)
+        # no layout engine: fixed margins (one drawing pass instead of two)
+        fig = Figure(figsize=_FIGSIZE[name])
+        _PLOTS[name](runs, labels, fig=fig)
+        _fixed_layout(fig, **_MARGINS.get(name, {}))
         path = directory / f"{prefix}{name}.png"
         fig.savefig(path, dpi=dpi)
         paths.append(path)

@@ -1,7 +1,7 @@
 """Real flight logs through the chapter 6 estimator (EKF + KF cascade).
 
 The check of the cascade on data the simulator did not make: PX4 flight logs
-(``.npz`` extracts with a JSON sidecar, see ``tests/data/README.md``) are replayed
+(``.npz`` extracts with a JSON sidecar, see ``quadrobust/data/README.md``) are replayed
 through :func:`quadrobust.replay_flight_log` (one C++ call, GIL released) and the
 roll/pitch and gyro bias are compared with PX4's own EKF2 estimate. EKF2 is an
 estimate too, not ground truth.
@@ -20,6 +20,10 @@ the tests check this on the log's own quaternions.
 Replay parameters (:func:`px4_replay_params`) are set once, on physical grounds,
 from the log's EKF2 parameters and its IMU data; they are not fitted to the
 reference, which is used only for scoring in :func:`compare_to_reference`.
+
+The package ships one real flight (a PX4 v6C quadrotor, MIT licence; origin in
+``quadrobust/data/README.md``): ``load_px4_log(sample_log_path())`` works from an
+installed wheel as from the source tree.
 """
 
 from __future__ import annotations
@@ -37,6 +41,8 @@ from . import _core
 __all__ = [
     "FlightLog",
     "ReplayResult",
+    "SAMPLE_LOG",
+    "sample_log_path",
     "load_px4_log",
     "px4_replay_params",
     "replay",
@@ -56,6 +62,35 @@ EKF2_PERIOD = 0.01
 
 #: Seconds before take-off left out of the rest window (the motors spin up).
 REST_MARGIN = 0.5
+
+#: File name of the flight log shipped with the package (:func:`sample_log_path`).
+SAMPLE_LOG = "battery_brownout_v6c.npz"
+
+
+def sample_log_path() -> Path:
+    """Path of the real PX4 flight shipped in the package (``quadrobust/data``).
+
+    ``battery_brownout_v6c.npz`` with its JSON sidecar: a PX4 v6C quadrotor flight with
+    heavy vibration and a disturbed magnetometer (MIT; origin, licence and arrays in
+    ``quadrobust/data/README.md``). Use it as ``load_px4_log(sample_log_path())``.
+
+    Returns
+    -------
+    pathlib.Path
+        The ``.npz`` file (the ``.json`` sidecar is next to it).
+
+    Raises
+    ------
+    FileNotFoundError
+        If the installation lacks the data files.
+    """
+    # resolve(): in the development layout this module is a link into python/quadrobust,
+    # next to which the data directory is
+    path = Path(__file__).resolve().parent / "data" / SAMPLE_LOG
+    if not path.is_file():
+        raise FileNotFoundError(f"the sample flight log is not installed at {path} "
+                                "(the package data quadrobust/data is missing)")
+    return path
 
 
 def frd_to_flu(v) -> np.ndarray:
@@ -166,8 +201,8 @@ def px4_replay_params(log: FlightLog | None = None) -> "_core.CascadeEstimatorPa
     - gyro bias random walk: EKF2_GYR_B_NOISE * sqrt(0.01 s) (1e-3 -> 1e-4 rad/s^2/sqrt(Hz));
     - accelerometer: set realistically high, to the log's own in-flight scatter: the RMS
       over x and y of the raw accelerometer's standard deviation inside
-      ``flying_intervals`` (IMU data only; 1.70 m/s^2 on battery_brownout_v6c; 1.0 m/s^2
-      if the log has no flying interval). Rotor vibration dominates it (90 % of the power
+      ``flying_intervals`` (IMU data only; 1.70 m/s^2 on the sample log of
+      :func:`sample_log_path`; 1.0 m/s^2 if the log has no flying interval). Rotor vibration dominates it (90 % of the power
       above 80 Hz); a first-order low-pass leaves the low-frequency noise density, and so
       the white-noise-equivalent per-sample std, unchanged, so the raw scatter is the
       right weight also for the filtered signal, and it leaves room for the vehicle's own

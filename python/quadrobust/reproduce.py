@@ -2,17 +2,19 @@
 
 Runs Tables 8.2-8.7 (the chapter 6 stack on the section 8.1 helix, the DOB variants
 on the section 8.2 hover and helix) over several seeds, draws the figures and the
-Q-filter design plots, and writes ``report.md`` beside them with the scenario
-parameters, the software versions and the wall time. Nothing is tuned here: the
-scenarios are the presets (``quadrobust.experiments.preset``), the same for every
+Q-filter design plots, and writes ``report.md`` beside them: the tables (our columns
+marked "ours", the thesis's "thesis"), a section that says where ours differ from the
+thesis and why, written from this run's numbers, a caption per figure, the scenario of
+every run, the software versions, the machine and the wall time. Nothing is tuned here:
+the scenarios are the presets (``quadrobust.experiments.preset``), the same for every
 variant.
 """
 
 from __future__ import annotations
 
-import copy
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -33,10 +35,42 @@ TABLES = {
     "8.7": "section 8.2.2 helix: band-pass bandwidth (N = 5)",
 }
 
+#: The runs drawn as figures (seed 1 of each): group -> what it is.
+FIGURE_GROUPS = {
+    "hover": "section 8.2.1 hover: classical DOB, the thesis's bank (N = 5, 2 sigma = 30 "
+             "rad/s) and our notch variant (N = 5, 2 sigma = 20 rad/s)",
+    "helix": "section 8.2.2 helix: the same three DOB variants",
+    "helix_af_allocation": "section 8.1 helix, chapter 6 stack: SLSQP vs analytical "
+                           "reference angles (Table 8.2)",
+    "helix_af_acceleration_feedback": "section 8.1 helix, chapter 6 stack: with vs without "
+                                      "acceleration feedback (Table 8.3)",
+}
+
+#: One-line captions of the figures (what is drawn; the group line says which runs).
+CAPTIONS = {
+    "position": "X, Y, Z of each variant against the reference (black, dashed); shaded: "
+                "before the metrics window.",
+    "position_error": "Tracking error reference - truth per axis; the legend gives each run's "
+                      "RMS per axis over the metrics window.",
+    "error_distribution": "Distribution of the tracking error over the metrics window: "
+                          "histograms per axis and the fraction of samples with |e| below a "
+                          "value (95th percentile marked).",
+    "trajectory_3d": "3-D path of each variant and the reference.",
+    "attitude": "Roll, pitch, yaw against each run's own filtered attitude reference "
+                "(dashed); shaded: before the metrics window.",
+    "disturbance": "The DOB estimate fed forward per channel against the true lumped "
+                   "disturbance (grey band: its min/max envelope; dashed in the zooms): the "
+                   "whole run as translucent min/max envelopes beside a zoom of raw samples.",
+    "controls": "Realised control efforts U1..U4: the whole run as translucent min/max "
+                "envelopes beside a 1 s zoom of raw samples.",
+    "hover_scatter": "X-Y track over the metrics window with each variant's convex hull; "
+                     "the legend gives the hull area.",
+}
+
 
 def _settings(quick: bool, seeds, duration):
     if seeds is None:
-        seeds = range(1, 3) if quick else range(1, 11)
+        seeds = experiments.QUICK_SEEDS if quick else experiments.DEFAULT_SEEDS
     if duration is None:
         duration = 10.0 if quick else None  # None: the presets' 20 s
     return list(seeds), duration
@@ -60,18 +94,59 @@ def _jsonable(value):
     return repr(value)  # e.g. PeriodicDisturbance: its repr names the series
 
 
+def scenario_record(scenario) -> dict:
+    """A scenario as a JSON-ready dict: ``Scenario.to_dict()``, which loads back to an
+    equal scenario with ``Scenario.from_dict`` where the package has it
+    (:mod:`quadrobust.scenario_io`); otherwise the dict made JSON-ready (the periodic
+    disturbance then as its repr)."""
+    if hasattr(type(scenario), "from_dict"):
+        return scenario.to_dict()
+    return _jsonable(scenario.to_dict())
+
+
+def _loads_with() -> str:
+    return ("Scenario.from_dict(record)" if hasattr(_core.Scenario, "from_dict")
+            else "not loadable: this build has no Scenario.from_dict")
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.lower().startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
 def _versions() -> dict:
+    """Software versions: ``quadrobust.provenance.software_versions()`` when it exists
+    (git commit, compiler, Eigen/NLopt/pybind11), plus Python's packages and the machine."""
     import pandas
 
-    out = {"quadrobust": _version(), "python": sys.version.split()[0],
-           "platform": platform.platform(), "machine": platform.machine(),
-           "numpy": np.__version__, "pandas": pandas.__version__}
+    out = {}
+    try:
+        from . import provenance
+        out.update(provenance.software_versions())
+    except (ImportError, AttributeError):
+        pass
+    # without the provenance module (an older build): the Python side only
+    out.setdefault("quadrobust", _version())
+    out.setdefault("python", sys.version.split()[0])
+    out.setdefault("numpy", np.__version__)
+    out.setdefault("pandas", pandas.__version__)
     try:
         import matplotlib
-        out["matplotlib"] = matplotlib.__version__
+        out.setdefault("matplotlib", matplotlib.__version__)
     except ImportError:  # pragma: no cover - matplotlib is a dependency
         pass
     return out
+
+
+def _machine() -> dict:
+    return {"platform": platform.platform(), "machine": platform.machine(),
+            "cpu": _cpu_model(), "cores": os.cpu_count()}
 
 
 def _version() -> str:
@@ -79,29 +154,17 @@ def _version() -> str:
     return __version__
 
 
-def _markdown_table(frame) -> str:
-    columns = [str(c) for c in frame.columns]
-    lines = ["| criterion | " + " | ".join(columns) + " |",
-             "|---|" + "---:|" * len(columns)]
-    for index, row in frame.iterrows():
-        cells = []
-        for value in row:
-            cells.append("diverged" if isinstance(value, float) and math.isnan(value)
-                         else f"{value:.4g}")
-        lines.append(f"| {index} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
 def _compact(frame):
-    """'mean ± std' per variant beside the thesis columns, for the markdown report."""
+    """'mean ± std' per variant ("ours <variant>") beside the thesis columns
+    ("thesis <column>"), for the markdown report."""
     import pandas as pd
 
     out = {}
     for column in frame.columns:
         if column.endswith(" mean"):
             label = column[: -len(" mean")]
-            out[label] = [f"{m:.4g} ± {s:.2g}" if not math.isnan(m) else "diverged"
-                          for m, s in zip(frame[column], frame[f"{label} std"])]
+            out[f"ours {label}"] = [f"{m:.4g} ± {s:.2g}" if not math.isnan(m) else "diverged"
+                                    for m, s in zip(frame[column], frame[f"{label} std"])]
         elif column.startswith("thesis "):
             out[column] = [f"{v:g}" for v in frame[column]]
     return pd.DataFrame(out, index=frame.index)
@@ -115,30 +178,28 @@ def _markdown_strings(frame) -> str:
     return "\n".join(lines)
 
 
-def _figure_runs(duration):
-    """Representative runs (seed 1) of each experiment, labelled by variant."""
-    from .results import run
-
-    groups = {}
+def _figure_scenarios(duration):
+    """The scenarios of the figure runs (seed 1), per group and label."""
     hover = experiments.preset("hover")
     helix = experiments.preset("helix")
     helix_af = experiments.preset("helix_af")
     for s in (hover, helix, helix_af):
         if duration is not None:
             s.duration = duration
+    groups = {}
     for name, base in (("hover", hover), ("helix", helix)):
         groups[name] = {
-            "classical DOB": run(experiments.configure(base, "classical")),
-            "thesis N=5": run(experiments.configure(base, "thesis", n_bandpass=5)),
-            "notch N=5": run(experiments.configure(base, "notch", n_bandpass=5)),
+            "classical DOB": experiments.configure(base, "classical"),
+            "thesis N=5": experiments.configure(base, "thesis", n_bandpass=5),
+            "notch N=5": experiments.configure(base, "notch", n_bandpass=5),
         }
     groups["helix_af_allocation"] = {
-        "SLSQP": run(experiments.configure_stack(helix_af, allocation="slsqp")),
-        "analytical": run(experiments.configure_stack(helix_af, allocation="analytical")),
+        "SLSQP": experiments.configure_stack(helix_af, allocation="slsqp"),
+        "analytical": experiments.configure_stack(helix_af, allocation="analytical"),
     }
     groups["helix_af_acceleration_feedback"] = {
-        "with AF": run(experiments.configure_stack(helix_af, attitude="nested-af")),
-        "without AF": run(experiments.configure_stack(helix_af, attitude="nested")),
+        "with AF": experiments.configure_stack(helix_af, attitude="nested-af"),
+        "without AF": experiments.configure_stack(helix_af, attitude="nested"),
     }
     return groups
 
@@ -156,6 +217,80 @@ def _q_designs() -> dict:
     return out
 
 
+_Q_CAPTIONS = {
+    "classical": "classical DOB Q = g/(s+g), g = 10 rad/s",
+    "thesis_N5_2s30": "the thesis's bank of eq 4.5/4.6, N = 5, 2 sigma = 30 rad/s (Tables 8.4, 8.6)",
+    "thesis_N5_2s10": "the same bank with narrow bands, 2 sigma = 10 rad/s",
+    "notch_N5_2s20": "our notch variant (exact zeros of 1 - Q at the harmonics), N = 5, "
+                     "2 sigma = 20 rad/s",
+    "binomial_k2": "binomial 1 - Q = (s/(s+g))^2",
+}
+
+
+def _figure_job(kind: str, name: str, duration, out: str):
+    """One unit of figure work, self-contained so that a worker process can do it: a
+    figure group (simulate its runs, draw them with figures.save_all) or one Q design
+    plot. Returns (kind, name, paths written, seconds)."""
+    from matplotlib.figure import Figure
+
+    from . import design, figures
+    from .results import run
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    if kind == "group":
+        scenarios = _figure_scenarios(duration)[name]
+        runs = {label: run(s) for label, s in scenarios.items()}
+        paths = figures.save_all(runs, out / "figures" / name)
+    else:
+        hover = experiments.preset("hover")
+        harmonics = [hover.position_dob.q.fundamental * k for k in range(1, 6)]
+        # a figure pyplot does not know (nothing to close, nothing shown), with fixed
+        # margins and room for the legends at the right (one drawing pass)
+        fig = Figure(figsize=design.FIGSIZE)
+        design.q_design_figure(_core.QFilter(_q_designs()[name], hover.dt),
+                               harmonics=harmonics, fig=fig)
+        figures._fixed_layout(fig, left=1.0, right=3.5, top=0.6, hgap=0.3)
+        paths = [out / "q_design" / f"{name}.png"]
+        fig.savefig(paths[0], dpi=100)
+    return kind, name, [str(p) for p in paths], time.perf_counter() - t0
+
+
+def _draw_figures(jobs, duration, out: Path, workers):
+    """Run the figure jobs, yielding each result as it finishes: in worker processes (one
+    per core, at most ``workers``) when there is more than one core, since drawing is
+    pure Python (the GIL allows no threads); in this process otherwise, or if worker
+    processes cannot be started here."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    processes = min(len(jobs), os.cpu_count() or 1, workers or len(jobs))
+    if processes > 1:
+        # forkserver (or spawn): fresh workers, not forks of a process that has threads
+        method = ("forkserver" if "forkserver" in multiprocessing.get_all_start_methods()
+                  else "spawn")
+        done = []
+        try:
+            with ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context(method)) as pool:
+                futures = [pool.submit(_figure_job, kind, name, duration, str(out))
+                           for kind, name in jobs]
+                for future in as_completed(futures):
+                    result = future.result()
+                    done.append(result[:2])
+                    yield result
+            return
+        except (OSError, BrokenProcessPool):
+            # e.g. a sandbox without semaphores: draw what is left here
+            jobs = [job for job in jobs if job not in done]
+    for kind, name in jobs:
+        yield _figure_job(kind, name, duration, str(out))
+
+
+def _write_json(path: Path, data) -> None:
+    path.write_text(json.dumps(data, indent=1, allow_nan=True))
+
+
 def reproduce(out: str | Path, quick: bool = False, seeds=None, duration: float | None = None,
               workers: int | None = None, progress: bool | None = None) -> Path:
     """Run every thesis experiment and write ``out/report.md`` with tables and figures.
@@ -164,9 +299,12 @@ def reproduce(out: str | Path, quick: bool = False, seeds=None, duration: float 
     ----------
     out : path
         Output directory (created). Gets ``report.md``, ``tables/*.csv``,
-        ``figures/<experiment>/*.png``, ``q_design/*.png`` and ``scenarios/*.json``.
+        ``figures/<experiment>/*.png``, ``q_design/*.png``, ``scenarios/*.json`` (the
+        presets, and under ``scenarios/runs/`` the scenario of every run made) and
+        ``versions.json``.
     quick : bool
-        Two seeds and 10 s runs instead of ten seeds and the presets' 20 s.
+        ``experiments.QUICK_SEEDS`` and 10 s runs instead of ``experiments.DEFAULT_SEEDS``
+        and the presets' 20 s.
     seeds : iterable of int, optional
         Override the seeds.
     duration : float, optional
@@ -181,89 +319,329 @@ def reproduce(out: str | Path, quick: bool = False, seeds=None, duration: float 
     pathlib.Path
         The report's path.
     """
-    import matplotlib
-    matplotlib.use("Agg", force=False)
-    from . import design, figures
-
     start = time.perf_counter()
     out = Path(out)
-    for sub in ("tables", "figures", "q_design", "scenarios"):
+    for sub in ("tables", "figures", "q_design", "scenarios", "scenarios/runs"):
         (out / sub).mkdir(parents=True, exist_ok=True)
     seeds, duration = _settings(quick, seeds, duration)
-    tables = {}
-    stages = len(TABLES) + 3
-    with progress_bar(stages, "reproduce", progress) as bar:
+    tables, timings = {}, {}
+    figure_groups = _figure_scenarios(duration)
+    stages = len(TABLES) + len(figure_groups) + len(_q_designs()) + 1
+    with progress_bar(stages, "reproduce", progress, unit="stage") as bar:
         for name in TABLES:
             bar.set_description(f"Table {name}")
-            frame = experiments.thesis_table(name, seeds=seeds, duration=duration, workers=workers)
+            t0 = time.perf_counter()
+            jobs = experiments.table_scenarios(name, seeds=seeds, duration=duration)
+            frame = experiments.thesis_table(name, seeds=seeds, duration=duration,
+                                             workers=workers)
             frame.to_csv(out / "tables" / f"table_{name.replace('.', '_')}.csv")
             tables[name] = frame
+            _write_json(out / "scenarios" / "runs" / f"table_{name.replace('.', '_')}.json",
+                        {"table": name, "loads_with": _loads_with(), "runs": [
+                            {"column": label, "seed": seed, "scenario": scenario_record(s)}
+                            for label, seed, s in jobs]})
+            timings[f"Table {name}"] = time.perf_counter() - t0
             bar.update(1)
 
         bar.set_description("figures")
-        figure_paths = {}
-        for group, runs in _figure_runs(duration).items():
-            figure_paths[group] = figures.save_all(runs, out / "figures" / group)
-        bar.update(1)
-
-        bar.set_description("Q design plots")
-        design_paths = {}
-        hover = experiments.preset("hover")
-        harmonics = [hover.position_dob.q.fundamental * k for k in range(1, 6)]
-        for label, q in _q_designs().items():
-            fig = design.q_design_figure(_core.QFilter(q, hover.dt), harmonics=harmonics)
-            path = out / "q_design" / f"{label}.png"
-            fig.savefig(path, dpi=100)
-            design_paths[label] = path
-            import matplotlib.pyplot as plt
-            plt.close(fig)
-        bar.update(1)
+        figure_paths, design_paths = {}, {}
+        jobs = [("group", g) for g in figure_groups] + [("q", q) for q in _q_designs()]
+        for kind, name, paths, seconds in _draw_figures(jobs, duration, out, workers):
+            if kind == "group":
+                figure_paths[name] = [Path(p) for p in paths]
+                timings[f"figures {name}"] = seconds
+            else:
+                design_paths[name] = Path(paths[0])
+                timings["Q design plots"] = timings.get("Q design plots", 0.0) + seconds
+            bar.set_postfix_str(name)
+            bar.update(1)
+        # report order, whichever finished first
+        figure_paths = {g: figure_paths[g] for g in figure_groups}
+        design_paths = {q: design_paths[q] for q in _q_designs()}
+        for group, scenarios in figure_groups.items():
+            _write_json(out / "scenarios" / "runs" / f"figures_{group}.json",
+                        {"figures": group, "loads_with": _loads_with(), "runs": [
+                            {"label": label, "seed": s.seed, "scenario": scenario_record(s)}
+                            for label, s in scenarios.items()]})
+        q_summaries = {label: _core.design_summary(q, 5, 1.0) for label, q in _q_designs().items()}
 
         bar.set_description("parameters")
-        scenarios = {}
         for name in experiments.PRESETS:
-            s = experiments.preset(name)
-            scenarios[name] = _jsonable(s.to_dict())
-            (out / "scenarios" / f"{name}.json").write_text(json.dumps(scenarios[name], indent=1))
+            _write_json(out / "scenarios" / f"{name}.json",
+                        scenario_record(experiments.preset(name)))
+        versions = _versions()
+        _write_json(out / "versions.json", {"software": versions, "machine": _machine()})
         bar.update(1)
 
     wall = time.perf_counter() - start
-    report = _report(tables, figure_paths, design_paths, seeds, duration, quick, wall, out)
+    report = _report(tables, figure_paths, design_paths, q_summaries, seeds, duration, quick,
+                     wall, timings, versions, out, figure_groups)
     path = out / "report.md"
     path.write_text(report)
     return path
 
 
-def _report(tables, figure_paths, design_paths, seeds, duration, quick, wall, out) -> str:
+# ---- the prose: where ours differ from the thesis, from this run's numbers ----------------
+
+def _ratio(a: float, b: float) -> float:
+    return a / b if b and not (math.isnan(a) or math.isnan(b)) else math.nan
+
+
+def _verdict(ratio: float, spread: float = 0.0) -> str:
+    """'better' / 'worse' / 'about the same' for a ratio of errors (candidate / baseline);
+    a change within the seed spread (relative) or 10 % counts as the same."""
+    if math.isnan(ratio):
+        return "not comparable (a run diverged)"
+    margin = max(0.10, spread)
+    if ratio < 1.0 - margin:
+        return "better"
+    if ratio > 1.0 + margin:
+        return "worse"
+    return "about the same"
+
+
+def _times(ratio: float) -> str:
+    """A ratio as the report writes it: '0.99x', '3.20x', '11x'."""
+    if math.isnan(ratio):
+        return "n/a"
+    return f"{ratio:.0f}x" if ratio >= 10 else f"{ratio:.2f}x"
+
+
+def _cell(frame, row, column):
+    return float(frame.loc[row, column])
+
+
+def _scale_paragraph(tables) -> list[str]:
+    """How our absolute errors compare to the thesis's, per DOB table."""
+    ratios = []
+    lines = []
+    for name in ("8.4", "8.5", "8.6", "8.7"):
+        t = tables[name]
+        for row in t.index:
+            ours, theirs = _cell(t, row, "classical DOB mean"), _cell(t, row, "thesis DOB")
+            r = _ratio(ours, theirs)
+            if not math.isnan(r):
+                ratios.append(r)
+    if not ratios:
+        return []
+    t84 = tables["8.4"]
+    x_ours, x_thesis = _cell(t84, "RMS(e_X m)", "classical DOB mean"), _cell(t84, "RMS(e_X m)",
+                                                                              "thesis DOB")
+    stack = []
+    for name, ours_col, thesis_col in (("8.2", "SLSQP mean", "thesis Proposed Method"),
+                                       ("8.3", "with AF mean", "thesis with AF")):
+        t = tables[name]
+        stack += [r for r in (_ratio(_cell(t, row, ours_col), _cell(t, row, thesis_col))
+                              for row in t.index) if not math.isnan(r)]
+    smaller = sum(r < 1 for r in ratios)
+    lines.append(
+        f"**Absolute errors.** Our classical DOB's errors are below the thesis's DOB in "
+        f"{smaller} of {len(ratios)} criteria of Tables 8.4-8.7 (ours / thesis: median "
+        f"{np.median(ratios):.2g}, range {min(ratios):.2g}-{max(ratios):.2g}); for example "
+        f"RMS e_X in Table 8.4 is {x_ours:.3g} m against the thesis's {x_thesis:.3g} m. "
+        + ("The thesis gives no controller gains, sensor noise levels or gust intensity, so "
+           "absolute values cannot be matched (its large Z and pitch errors suggest a "
+           "stronger disturbance or weaker loops than our presets'); compare the variants "
+           "with each other, as below." if np.median(ratios) < 0.5 else
+           "The thesis gives no controller gains, sensor noise levels or gust intensity; "
+           "compare the variants with each other, as below."))
+    if stack:
+        lines.append("")
+        lines.append(
+            f"In Tables 8.2-8.3 (the chapter 6 stack) ours / thesis is {np.median(stack):.2g} "
+            f"in the median ({sum(r < 1 for r in stack)} of {len(stack)} criteria below the "
+            "thesis's), for the same reason.")
+    return lines
+
+
+def _bank_paragraph(tables, q_summaries) -> list[str]:
+    """The band-pass bank against the classical DOB: ours and the thesis's, with the Q
+    design numbers that explain it."""
+    lines = []
+    pairs = {"8.4": ("N=5", "5 BPFs", "N=3", "3 BPFs"),
+             "8.6": ("N=5", "5 BPFs", "N=3", "3 BPFs"),
+             "8.5": ("2sigma=30", "2sigma=30", "2sigma=20", "2sigma=20"),
+             "8.7": ("2sigma=30", "2sigma=30", "2sigma=20", "2sigma=20")}
+    verdicts = []
+    for name, (a, ta, b, tb) in pairs.items():
+        t = tables[name]
+        row = "RMS(e_X m)"
+        cl, cl_std = _cell(t, row, "classical DOB mean"), _cell(t, row, "classical DOB std")
+        spread = cl_std / cl if cl else 0.0
+        ours_a = _ratio(_cell(t, row, f"{a} mean"), cl)
+        ours_b = _ratio(_cell(t, row, f"{b} mean"), cl)
+        th_a = _ratio(_cell(t, row, f"thesis {ta}"), _cell(t, row, "thesis DOB"))
+        th_b = _ratio(_cell(t, row, f"thesis {tb}"), _cell(t, row, "thesis DOB"))
+        oracle = _ratio(_cell(t, row, "oracle mean"), cl)
+        verdicts.append(_verdict(ours_a, spread))
+        lines.append(
+            f"- Table {name}, RMS e_X relative to the classical DOB: ours {a} "
+            f"{_times(ours_a)} ({_verdict(ours_a, spread)}), ours {b} {_times(ours_b)} "
+            f"({_verdict(ours_b, spread)}); thesis {ta} {_times(th_a)} "
+            f"({_verdict(th_a)}), thesis {tb} {_times(th_b)} ({_verdict(th_b)}). "
+            f"The oracle (the exact disturbance fed forward) reaches {_times(oracle)}.")
+    head = ("**The band-pass bank against the classical DOB.** The thesis finds its bank "
+            "better than the DOB in every table; ")
+    worse = verdicts.count("worse")
+    if worse == len(verdicts):
+        head += "ours is worse in every table:"
+    elif worse:
+        head += f"ours is worse in {worse} of {len(verdicts)} tables:"
+    elif verdicts.count("better") == len(verdicts):
+        head += "ours agrees (better in every table):"
+    else:
+        head += "ours is not better in every table:"
+    out = [head, ""] + lines + [""]
+    bank = q_summaries.get("thesis_N5_2s30")
+    classical = q_summaries.get("classical")
+    narrow = q_summaries.get("thesis_N5_2s10")
+    if bank is not None and classical is not None:
+        why = (f"Why, from the Q designs (position DOB, g = 10 rad/s): the bank's |Q| peaks at "
+               f"{bank.max_gain:.2f} at {bank.max_gain_frequency:.2g} rad/s (classical: "
+               f"{classical.max_gain:.2f}), inside the position loop's bandwidth, so it "
+               f"amplifies whatever the observer sees there (sensor noise and bias, gust "
+               f"estimates), while it leaves |1 - Q| at the first harmonic (15 rad/s) at "
+               f"{bank.harmonic_sensitivity[0]:.2f} against the classical "
+               f"{classical.harmonic_sensitivity[0]:.2f}: it barely rejects more of eq 8.1's "
+               f"harmonics. Each band of eq 4.6 is a difference of two first-order low-passes "
+               f"with corners i w0 -+ sigma; at 2 sigma = 30 rad/s the bands are broad, "
+               f"overlap and add up.")
+        if narrow is not None:
+            why += (f" With narrow bands (2 sigma = 10 rad/s) the peak is "
+                    f"{narrow.max_gain:.2f}.")
+        t84 = tables["8.4"]
+        oracle = _ratio(_cell(t84, "RMS(e_X m)", "oracle mean"),
+                        _cell(t84, "RMS(e_X m)", "classical DOB mean"))
+        reason = ("because the harmonics (15-150 rad/s) lie above what the attitude loop can "
+                  "tilt the thrust at")
+        if not math.isnan(oracle) and oracle >= 0.95:
+            why += (f" Little is left to gain on X/Y in any case: even the oracle does not "
+                    f"beat the classical DOB on RMS e_X in Table 8.4 ({_times(oracle)}), "
+                    f"{reason}.")
+        elif not math.isnan(oracle) and oracle > 0.8:
+            why += (f" Little is left to gain on X/Y in any case: even the oracle gains only "
+                    f"{100 * (1 - oracle):.0f} % on the classical DOB in Table 8.4, {reason}.")
+        out += [why, ""]
+    return out
+
+
+def _stack_paragraph(tables) -> list[str]:
+    """Tables 8.2/8.3: the chapter 6 stack's variants, ours against the thesis's."""
+    out = []
+    t = tables["8.2"]
+    row = "RMS(e_X m)"
+    slsqp, slsqp_std = _cell(t, row, "SLSQP mean"), _cell(t, row, "SLSQP std")
+    analytical_col = next(c for c in t.columns if c.startswith("analytical") and c.endswith(" mean"))
+    analytical = _cell(t, row, analytical_col)
+    ours = _ratio(slsqp, analytical)
+    theirs = _ratio(_cell(t, row, "thesis Proposed Method"), _cell(t, row, "thesis Analytical Method"))
+    spread = slsqp_std / slsqp if slsqp else 0.0
+    text = (f"**Optimised vs analytical reference angles (Table 8.2).** RMS e_X with SLSQP / "
+            f"with the closed form: ours {_times(ours)} ({_verdict(ours, spread)}), thesis "
+            f"{_times(theirs)} ({_verdict(theirs)}).")
+    if _verdict(ours, spread) == "about the same":
+        text += (" On this helix (0.5 m/s^2 centripetal) the optimiser's magnitude and rate "
+                 "bounds rarely act, and where none acts its solution is the closed form; the "
+                 "thesis's gain from SQP comes from smoother, bounded references, which our "
+                 "analytical path already gets from the position loop's tilt limit and the "
+                 "reference filter (README, 'Chapter 6 stack').")
+    out += [text, ""]
+    t = tables["8.3"]
+    with_af, with_std = _cell(t, row, "with AF mean"), _cell(t, row, "with AF std")
+    without = _cell(t, row, "without AF mean")
+    ours = _ratio(with_af, without)
+    theirs = _ratio(_cell(t, row, "thesis with AF"), _cell(t, row, "thesis without AF"))
+    phi = _ratio(_cell(t, "RMS(e_phi deg)", "with AF mean"),
+                 _cell(t, "RMS(e_phi deg)", "without AF mean"))
+    spread = with_std / with_af if with_af else 0.0
+    text = (f"**Acceleration feedback (Table 8.3).** RMS e_X with / without AF: ours "
+            f"{_times(ours)} ({_verdict(ours, spread)}), thesis {_times(theirs)} "
+            f"({_verdict(theirs)}); RMS e_phi: ours {_times(phi)}.")
+    if _verdict(ours, spread) == "about the same":
+        text += (" The attitude disturbances of this preset (gust drag a few cm above the "
+                 "centre of mass) are small and slow, and the sampled loop at 1 kHz bounds "
+                 "the feedback gain, so the stiffer attitude loop does not show in position "
+                 "(README, 'Chapter 6 stack').")
+    out += [text, ""]
+    return out
+
+
+def _differences(tables, q_summaries) -> list[str]:
+    lines = ["## Where ours differ from the thesis, and why", "",
+             "Written from this run's numbers (the tables below); the README's 'Results' "
+             "section gives the longer reasoning. A change of less than 10 % or of the "
+             "classical DOB's seed spread counts as 'about the same'.", ""]
+    lines += _scale_paragraph(tables) + [""]
+    lines += _bank_paragraph(tables, q_summaries)
+    lines += _stack_paragraph(tables)
+    return lines
+
+
+def _caption(name: str, scenarios: dict) -> str:
+    """The figure's one-line caption, with what its runs lack said (no attitude DOB)."""
+    text = CAPTIONS.get(name, name)
+    if name == "disturbance" and scenarios and all(
+            s.attitude_dob.mode.name == "none" for s in scenarios.values()):
+        text += (" This stack has no attitude DOB (acceleration feedback instead): its "
+                 "attitude channels show the true disturbance only.")
+    return text
+
+
+def _report(tables, figure_paths, design_paths, q_summaries, seeds, duration, quick, wall,
+            timings, versions, out, figure_scenarios=None) -> str:
+    figure_scenarios = figure_scenarios or {}
+    machine = _machine()
+    window = getattr(experiments.preset("hover"), "metrics_window_start", 5.0)
     lines = ["# quadrobust: reproduction of the thesis's chapter 8", ""]
     lines += [f"Mode: {'quick' if quick else 'full'}; seeds {seeds[0]}..{seeds[-1]} "
               f"({len(seeds)} per variant); run length "
-              f"{duration if duration is not None else 20.0:g} s at 1 kHz; metrics over t >= 5 s. "
-              f"Wall time {wall:.1f} s.", ""]
-    lines += ["Each cell is our mean ± standard deviation over the seeds; the thesis's "
-              "published value is beside it. Nothing was tuned toward the thesis's numbers: "
-              "all variants share the preset's gains, disturbances, sensors and seeds "
-              "(see `scenarios/*.json` and the README's 'Scenario presets').", ""]
+              f"{duration if duration is not None else 20.0:g} s at 1 kHz; metrics over "
+              f"t >= {window:g} s. Wall time {wall:.1f} s on {machine['cores']} cores "
+              f"({machine['cpu']}).", ""]
+    lines += ["In every table the columns **ours ...** are our simulator (mean ± standard "
+              f"deviation over the {len(seeds)} seeds) and the columns **thesis ...** the "
+              "thesis's published values; 'ours N=5' and 'thesis 5 BPFs' are the same "
+              "design, ours flown on our presets. Nothing was tuned toward the thesis's "
+              "numbers: all variants share the preset's gains, disturbances, sensors and "
+              "seeds (`scenarios/runs/*.json` holds the scenario of every run).", ""]
+    lines += _differences(tables, q_summaries)
     for name, what in TABLES.items():
         lines += [f"## Table {name}: {what}", "", _markdown_strings(_compact(tables[name])), "",
-                  f"Full numbers: `tables/table_{name.replace('.', '_')}.csv`.", ""]
-    lines += ["## Figures", ""]
+                  f"Full numbers: `tables/table_{name.replace('.', '_')}.csv`; scenarios: "
+                  f"`scenarios/runs/table_{name.replace('.', '_')}.json`.", ""]
+    lines += ["## Figures", "", "Seed 1 of each variant; the metrics window starts at "
+              f"t = {window:g} s (shaded before). Hover runs get the X-Y track and its hull "
+              "area; tracking runs the error distribution instead.", ""]
+    number = 0
     for group, paths in figure_paths.items():
-        lines += [f"### {group}", ""]
+        lines += [f"### {group}", "", FIGURE_GROUPS.get(group, group) + ".", ""]
         for p in paths:
+            number += 1
+            name = Path(p).stem
             rel = Path(p).relative_to(out)
-            lines.append(f"![{Path(p).stem}]({rel.as_posix()})")
-        lines.append("")
+            lines += [f"![{group} {name}]({rel.as_posix()})", "",
+                      f"*Figure {number} ({group}, {name}): "
+                      f"{_caption(name, figure_scenarios.get(group, {}))}*", ""]
     lines += ["## Q-filter design (position DOB, hover preset)", "",
               "|Q|, |1 - Q| (disturbance sensitivity), the noise transfer and the phase, with the "
               "harmonics of eq 8.1 (15 rad/s and multiples) marked.", ""]
     for label, p in design_paths.items():
-        lines.append(f"![{label}]({Path(p).relative_to(out).as_posix()})")
-    lines += ["", "## Scenario parameters", "",
-              "The exact presets, as `Scenario.to_dict()`: " +
-              ", ".join(f"`scenarios/{n}.json`" for n in experiments.PRESETS) + ".", "",
-              "## Software", ""]
-    for k, v in _versions().items():
+        number += 1
+        s = q_summaries[label]
+        lines += [f"![{label}]({Path(p).relative_to(out).as_posix()})", "",
+                  f"*Figure {number} (Q design {label}): {_Q_CAPTIONS.get(label, label)}; max "
+                  f"|Q| = {s.max_gain:.3g} at {s.max_gain_frequency:.2g} rad/s, |1 - Q| at "
+                  f"15 rad/s = {s.harmonic_sensitivity[0]:.2f}.*", ""]
+    lines += ["## Scenario parameters", "",
+              "The presets: " + ", ".join(f"`scenarios/{n}.json`" for n in experiments.PRESETS)
+              + ". The scenario of every run (each table's column and seed, each figure "
+              "run): `scenarios/runs/*.json`.", "",
+              "## Software and machine", ""]
+    for k, v in versions.items():
         lines.append(f"- {k}: {v}")
-    lines.append("")
+    for k, v in machine.items():
+        if k not in versions:
+            lines.append(f"- {k}: {v}")
+    lines += ["", "Wall time per stage: " + ", ".join(f"{k} {v:.1f} s"
+                                                       for k, v in timings.items()) + ".", ""]
     return "\n".join(lines)

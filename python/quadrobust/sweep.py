@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from . import _core
-from .experiments import METRIC_KEYS, run_summary
+from .experiments import METRIC_KEYS, check_seed, check_window, run_summary
 from .progress import progress_bar
 
 __all__ = ["sweep", "expand_grid", "set_path", "get_path", "save_table", "table_format",
@@ -96,6 +96,9 @@ def set_path(obj: Any, path: str, value: Any) -> None:
     except TypeError:
         # pybind11's "incompatible function arguments" dumps the whole struct; say what fits
         current = getattr(chain[-1], names[-1])
+        if type(value) is int and type(current) is int:  # an int outside the C++ type's range
+            raise ValueError(f"sweep path {path!r}: {value} is out of the field's integer "
+                             f"range (now {current!r})") from None
         raise TypeError(f"sweep path {path!r}: cannot set {value!r} ({type(value).__name__}); "
                         f"the field takes {type(current).__name__} (now {current!r})") from None
     except ValueError as err:  # e.g. an enum string: "DobMode ('x') must be one of ..."
@@ -206,6 +209,21 @@ def _columns(keys: Iterable[str]) -> list[str]:
     return [*keys, "seed", "status", *metrics, "xy_hull_area", "xy_ellipse_area", "wall_seconds"]
 
 
+def _describe(label: Mapping[str, Any]) -> str:
+    """A run's grid point and seed as ``path=value, ..., seed=N``."""
+    return ", ".join(f"{k}={v!r}" if isinstance(v, str) else f"{k}={v}" for k, v in label.items())
+
+
+def _raise_naming_run(err: Exception, label: Mapping[str, Any]) -> None:
+    """Re-raise a run's exception with its grid point and seed in front of the message."""
+    message = f"sweep run {_describe(label)}: {err}"
+    try:
+        named = type(err)(message)
+    except Exception:  # an exception type that does not take a message: keep it as it is
+        raise err from None
+    raise named from err
+
+
 def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
           seeds: Iterable[int] = (1,), executor: Executor | None = None,
           window_start: float = 5.0, progress: bool | None = None, save_partial=None):
@@ -220,21 +238,27 @@ def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
         for a DOB slot the Q filter's fields can be named directly
         (``'position_dob.n_bandpass'`` is ``position_dob.q.n_bandpass``). An unknown path
         raises ValueError listing the valid names at that level; a value of the wrong
-        type raises TypeError. Both happen before any run starts.
+        type raises TypeError. Both happen before any run starts, as does the
+        ValueError for a grid point that cannot fly (its message starts with
+        ``sweep run <point>, seed=<n>:``). ``'seed'`` is not a grid key (use ``seeds``).
     seeds : iterable of int
+        At least one, each in 0 .. 2**64 - 1 (ValueError otherwise).
     executor : concurrent.futures.Executor, optional
         Default: a thread pool with one worker per core, shut down on return. Any other
         executor (``ThreadPoolExecutor``, a spawn ``ProcessPoolExecutor``, Dask's
         ``client.get_executor()``) gives the same numbers; it is left running.
     window_start : float
-        Start of the metrics window [s].
+        Start of the metrics window [s]; ValueError before any run if it is past the
+        last step of a run.
     progress : bool, optional
         Show a progress bar (tqdm.auto); default: when stderr is a terminal or in a
         notebook (:func:`quadrobust.progress.progress_default`).
     save_partial : str or path-like, optional
         If the sweep stops early (Ctrl-C, or a run raises), write the rows that
         finished to this file (:func:`save_table` formats) before returning or
-        re-raising. A sweep that completes writes nothing.
+        re-raising. A sweep that completes writes nothing. An exception raised by
+        a run is re-raised, same type, with the run's grid point and seed in front of
+        its message.
 
     Returns
     -------
@@ -248,8 +272,13 @@ def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
     """
     import pandas as pd
 
+    if "seed" in grid:
+        raise ValueError("sweep grid 'seed': the seeds come from seeds= (--seeds on the command "
+                         "line), which would overwrite a grid's seed")
     points = expand_grid(grid)
-    seeds = list(seeds)
+    seeds = [check_seed(seed, "sweep seed") for seed in seeds]
+    if not seeds:
+        raise ValueError("sweep seeds: give at least one seed")
     if save_partial is not None:
         table_format(save_partial)
     jobs, labels = [], []
@@ -260,9 +289,14 @@ def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
         for seed in seeds:
             job = copy.deepcopy(s)
             job.seed = seed
-            job.validate()
+            label = {**point, "seed": seed}
+            try:
+                job.validate()
+                check_window(window_start, job)
+            except ValueError as err:  # say which grid point cannot fly, before any run
+                raise ValueError(f"sweep run {_describe(label)}: {err}") from None
             jobs.append(job)
-            labels.append({**point, "seed": seed})
+            labels.append(label)
 
     results: list[dict | None] = [None] * len(jobs)
     futures: list = []
@@ -288,7 +322,10 @@ def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
                 futures.append(pool.submit(run_summary, job, window_start))
             index = {f: i for i, f in enumerate(futures)}
             for f in as_completed(futures):
-                results[index[f]] = f.result()
+                try:
+                    results[index[f]] = f.result()
+                except Exception as err:
+                    _raise_naming_run(err, labels[index[f]])
                 bar.update(1)
     except KeyboardInterrupt:
         interrupted = True

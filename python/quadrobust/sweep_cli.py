@@ -12,9 +12,11 @@ are read as int, float, bool (``true``/``false``) or, failing those, a string
 (enum fields such as ``position_dob.mode=none,observer``). Only scalar fields can
 be swept from here; vectors need the Python API.
 
-Errors (unknown path, a value the field cannot hold, a bad ``--out``) exit with
-status 2 and a one-line message, before any run starts; Ctrl-C writes the runs
-that finished and exits with 130.
+Errors (unknown path, a value the field cannot hold, a bad ``--out``, a grid point
+that cannot fly, a metrics window past the end of a run) exit with status 2 and a
+one-line message, before any run starts; an error inside a run exits with 2 and a
+message naming its grid point and seed; Ctrl-C writes the runs that finished and
+exits with 130.
 
 Wiring into :mod:`quadrobust.cli`: ``add_sweep_parser(subparsers)`` in
 ``build_parser`` and ``return run_sweep_command(args)`` for ``args.command ==
@@ -24,12 +26,17 @@ Wiring into :mod:`quadrobust.cli`: ``add_sweep_parser(subparsers)`` in
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
 
 __all__ = ["add_sweep_parser", "run_sweep_command", "parse_value", "parse_grid_item",
            "parse_seeds"]
+
+#: The most seeds ``--seeds`` may name: every run is planned (a scenario copy) before the
+#: first starts; a larger Monte Carlo runs from Python in batches.
+MAX_SEEDS = 100_000
 
 
 def parse_value(text: str):
@@ -100,24 +107,33 @@ def parse_seeds(text: str) -> list[int]:
     Raises
     ------
     argparse.ArgumentTypeError
-        If the text is none of those forms, or names no seed or a negative one.
+        If the text is none of those forms, names no seed, more than
+        :data:`MAX_SEEDS`, or a seed outside 0 .. 2**64 - 1 (Scenario.seed is an
+        unsigned 64-bit integer).
     """
+    from .experiments import MAX_SEED
+
     try:
         if "," in text:
             seeds = [int(v) for v in text.split(",") if v.strip()]
-        elif ":" in text:
-            start, stop = (int(v) for v in text.split(":"))
-            seeds = list(range(start, stop))
         else:
-            count = int(text)
-            if count < 1:
-                raise argparse.ArgumentTypeError(f"{text!r}: the seed count must be >= 1")
-            seeds = list(range(1, count + 1))
+            if ":" in text:
+                start, stop = (int(v) for v in text.split(":"))
+            else:
+                count = int(text)
+                if count < 1:
+                    raise argparse.ArgumentTypeError(f"{text!r}: the seed count must be >= 1")
+                start, stop = 1, count + 1
+            if stop - start > MAX_SEEDS:  # before the list is made
+                raise argparse.ArgumentTypeError(f"{text!r} names {stop - start} seeds; at most "
+                                                 f"{MAX_SEEDS}")
+            seeds = list(range(start, stop))
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"{text!r} must be a count N (seeds 1..N), a range A:B or a list like 4,7,9") from None
-    if not seeds or min(seeds) < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must name at least one seed, all >= 0")
+    if not seeds or min(seeds) < 0 or max(seeds) > MAX_SEED:
+        raise argparse.ArgumentTypeError(f"{text!r} must name at least one seed, each in "
+                                         f"0 .. 2**64 - 1 (= {MAX_SEED})")
     return seeds
 
 
@@ -169,21 +185,11 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _base_scenario(args: argparse.Namespace):
-    """The preset with --dob/--attitude/--allocation applied, as `quadrobust run` does."""
-    from . import _core, experiments
+    """The preset with --attitude/--allocation, then --dob, applied as `quadrobust run` does."""
+    from .cli import scenario_from_options
 
-    base = experiments.preset(args.preset)
-    scenario = base
-    if args.dob is not None:
-        scenario = experiments.configure(base, args.dob)
-        nested = getattr(getattr(_core, "AttitudeControllerKind", None), "nested", None)
-        if nested is not None and base.attitude_controller == nested:
-            # the nested loops (helix_af) have no velocity DOB: --dob is the position DOB's
-            dob = scenario.attitude_dob
-            dob.mode = "none"
-            scenario.attitude_dob = dob
-    return experiments.configure_stack(scenario, attitude=args.attitude,
-                                       allocation=args.allocation)
+    scenario, _ = scenario_from_options(args.preset, args.dob, args.attitude, args.allocation)
+    return scenario
 
 
 def _error(message: str) -> int:
@@ -209,16 +215,17 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     from concurrent.futures import ThreadPoolExecutor
 
     from . import experiments
+    from ._core import DivergenceError
     from .sweep import SweepInterrupted, save_table, sweep, table_format
 
     paths = [path for path, _ in args.grid]
     duplicated = sorted({p for p in paths if paths.count(p) > 1})
     if duplicated:
         return _error(f"--grid {duplicated[0]} is given more than once")
-    if args.duration is not None and not args.duration > 0:
-        return _error(f"--duration ({args.duration}) must be > 0")
-    if args.window_start is not None and not args.window_start >= 0:
-        return _error(f"--window-start ({args.window_start}) must be >= 0")
+    if args.duration is not None and not 0 < args.duration < math.inf:
+        return _error(f"--duration ({args.duration}) must be > 0 and finite")
+    if args.window_start is not None and not 0 <= args.window_start < math.inf:
+        return _error(f"--window-start ({args.window_start}) must be >= 0 and finite")
     if args.workers is not None and args.workers < 1:
         return _error(f"--workers ({args.workers}) must be >= 1")
     try:
@@ -230,6 +237,11 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         base.validate()
         window = (args.window_start if args.window_start is not None
                   else min(5.0, 0.25 * base.duration))  # as `quadrobust run`
+        if "duration" not in dict(args.grid):  # with a duration grid sweep() names the point
+            try:
+                experiments.check_window(window, base)
+            except ValueError as err:
+                raise ValueError(f"--window-start: {err}") from None
         grid = dict(args.grid)
         workers = args.workers or os.cpu_count() or 1
         t0 = time.perf_counter()
@@ -243,8 +255,9 @@ def run_sweep_command(args: argparse.Namespace) -> int:
             frame.to_csv(sys.stdout, index=False)
         else:
             save_table(frame, args.out)
-    except (ValueError, TypeError, OSError) as err:
-        return _error(str(err))
+    except (ValueError, TypeError, OSError, MemoryError, DivergenceError) as err:
+        from .cli import error_message
+        return _error(error_message(err))
     except KeyboardInterrupt:  # before or after the runs (during them sweep() handles it)
         print("quadrobust sweep: interrupted", file=sys.stderr)
         return 130

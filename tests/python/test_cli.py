@@ -4,6 +4,7 @@ and bad arguments exit non-zero with a message rather than a traceback."""
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -82,3 +83,147 @@ def test_every_command_has_help(command):
     done = subprocess.run([sys.executable, "-m", "quadrobust", command, "--help"], capture_output=True,
                           text=True)
     assert done.returncode == 0 and "usage: quadrobust" in done.stdout
+
+
+# ---- what a new user hit (issue 11) ----------------------------------------------------
+
+def _main(argv):
+    """main() in-process; argparse's usage errors give their exit status too."""
+    try:
+        return main(argv)
+    except SystemExit as exit_:
+        return exit_.code
+
+
+def test_run_flies_the_variant_it_names_on_helix_af(capsys):
+    reports = {}
+    for dob in ("thesis", "classical"):
+        assert main(["run", "helix_af", "--dob", dob, "--duration", "3", "--json"]) == 0
+        reports[dob] = json.loads(capsys.readouterr().out)
+    assert reports["thesis"]["rms"]["x"] != reports["classical"]["rms"]["x"]
+    assert reports["thesis"]["dob"] == "thesis" and not reports["thesis"]["dob_from_preset"]
+    assert main(["run", "helix_af", "--duration", "3", "--json"]) == 0
+    preset = json.loads(capsys.readouterr().out)
+    assert preset["dob"] == "classical" and preset["dob_from_preset"]
+    assert preset["rms"] == reports["classical"]["rms"]
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--dob", "thesis", "--order", "3"], "--order (3) does not apply to the 'thesis' DOB variant"),
+    (["--dob", "notch", "--order", "2"], "--order (2) does not apply to the 'notch' DOB variant"),
+    (["--dob", "classical", "--n-bandpass", "3"], "--n-bandpass (3) does not apply to the 'classical'"),
+    (["--dob", "classical", "--bandwidth", "20"], "--bandwidth (20.0) does not apply to the 'classical'"),
+    (["--dob", "binomial", "--n-bandpass", "3"], "--n-bandpass (3) does not apply to the 'binomial'"),
+    (["--dob", "binomial", "--bandwidth", "20"], "--bandwidth (20.0) does not apply to the 'binomial'"),
+    (["--dob", "none", "--bandwidth", "20"], "--bandwidth (20.0) does not apply to the 'none'"),
+    (["--dob", "oracle", "--n-bandpass", "5"], "--n-bandpass (5) does not apply to the 'oracle'"),
+    (["--dob", "none", "--cutoff", "5"], "--cutoff (5.0) does not apply to the 'none' DOB variant"),
+    (["--dob", "oracle", "--cutoff", "5"], "--cutoff (5.0) does not apply to the 'oracle'"),
+    (["--order", "3"], "--order (3) does not apply to the 'thesis' DOB variant (it is used by "
+                       "binomial); options of 'thesis': --n-bandpass, --bandwidth, --cutoff (the "
+                       "hover preset's; choose a variant with --dob)"),
+])
+def test_flags_the_variant_does_not_use_are_refused(argv, needle, capsys):
+    assert main(["run", "hover", *argv]) == 2
+    std = capsys.readouterr()
+    assert std.err.startswith("quadrobust: error: ") and needle in std.err and std.out == ""
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["run", "hover", "--seed", "-5"], "'-5' must be an integer in 0 .. 2**64 - 1"),
+    (["run", "hover", "--seed", str(2**64)], "must be an integer in 0 .. 2**64 - 1"),
+    (["hover", "--seed", "-1"], "'-1' must be an integer in 0 .. 2**64 - 1"),
+    (["run", "hover", "--duration", "nan"], "'nan' must be a finite number"),
+    (["run", "hover", "--duration", "inf"], "'inf' must be a finite number"),
+    (["run", "hover", "--duration", "0"], "'0' must be > 0"),
+    (["run", "hover", "--bandwidth", "nan"], "'nan' must be a finite number"),
+    (["run", "hover", "--cutoff", "-3"], "'-3' must be > 0"),
+    (["run", "hover", "--n-bandpass", "0"], "'0' must be >= 1"),
+    (["run", "hover", "--dob", "binomial", "--order", "0"], "'0' must be >= 1"),
+    (["hover", "--duration", "inf"], "'inf' must be a finite number"),
+    (["hover", "--dt", "0"], "'0' must be > 0"),
+    (["hover", "--mean-wind", "nan"], "'nan' must be a finite number"),
+    (["bench", "--repeat", "0"], "'0' must be >= 1"),
+    (["bench", "--duration", "nan"], "'nan' must be a finite number"),
+    (["reproduce", "--out", "x", "--workers", "0"], "'0' must be >= 1"),
+])
+def test_numeric_arguments_are_checked_with_the_accepted_range(argv, needle, capsys):
+    assert _main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+
+
+def test_hover_demo_refuses_more_steps_than_it_can_hold(capsys):
+    assert _main(["hover", "--duration", "1e9"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("quadrobust: error: --duration / --dt (1e+09 s / 0.001 s) is 1e+12 "
+                          "steps;")
+    assert "at most 1000000 steps" in err and err.count("\n") == 1
+    assert _main(["hover", "--duration", "1e300", "--dt", "1e-300"]) == 2  # ratio inf
+    assert "is inf steps" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [["run", "hover", "--seed", "-5"],
+                                  ["run", "hover", "--duration", "1e9"],
+                                  ["sweep", "hover", "--grid", "duration=1e9"]])
+def test_bad_values_give_one_line_and_exit_2_at_the_real_entry_point(argv, tmp_path):
+    done = subprocess.run([sys.executable, "-m", "quadrobust", *argv], capture_output=True,
+                          text=True, cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stderr and "error" in done.stderr
+    # one message line (argparse adds its usage line before a usage error)
+    message = [line for line in done.stderr.splitlines() if not line.startswith("usage:")
+               and not line.startswith(" ")]
+    assert len(message) == 1 and len(message[0]) < 400, done.stderr
+    if "duration" in argv[-1]:
+        assert "duration" in message[0]
+
+
+def test_hover_area_is_printed_for_hover_runs_only(capsys):
+    assert main(["run", "hover", "--duration", "2"]) == 0
+    assert "X-Y area while hovering" in capsys.readouterr().out
+    assert main(["run", "helix", "--duration", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "X-Y area" not in out and "RMS" in out
+    assert main(["run", "helix", "--duration", "2", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["reference"] == "helix" and "xy_hull_area" not in report
+
+
+def test_bench_prints_a_progress_line_per_case(capsys):
+    assert main(["bench", "--duration", "0.05", "--repeat", "1", "--allocations", "20",
+                 "--json"]) == 0
+    std = capsys.readouterr()
+    report = json.loads(std.out)  # stdout keeps the result alone
+    cases = len(report["simulator"]) + len(report["allocation"])
+    lines = std.err.strip().splitlines()
+    assert len(lines) == cases and all(line.startswith("quadrobust bench: [") for line in lines)
+    assert lines[0].startswith(f"quadrobust bench: [1/{cases}] hover")
+
+
+def _help(*argv):
+    done = subprocess.run([sys.executable, "-m", "quadrobust", *argv, "--help"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0
+    return " ".join(done.stdout.split())  # argparse wraps lines
+
+
+def test_help_texts_show_defaults_and_no_rest_markup():
+    assert "``" not in _help() and "The quadrobust command line" in _help()
+    assert "simulated seconds per run (default 20)" in _help("bench")
+    run = _help("run")
+    assert "hover: thesis N=5 2sigma=30, both DOBs" in run
+    assert "helix: thesis N=5 2sigma=30, both DOBs" in run
+    assert "helix_af: classical, position DOB only" in run
+
+
+def test_the_tours_outputs_are_git_ignored_and_the_package_data_is_not():
+    root = Path(__file__).resolve().parents[2]
+    if not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    tour = ["helix.npz", "figs/position.png", "sweep.csv", "results/report.md"]
+    ignored = subprocess.run(["git", "check-ignore", "--no-index", *tour], cwd=root,
+                             capture_output=True, text=True)
+    assert ignored.stdout.split() == tour
+    data = "python/quadrobust/data/battery_brownout_v6c.npz"
+    assert subprocess.run(["git", "check-ignore", "--no-index", "-q", data], cwd=root).returncode == 1

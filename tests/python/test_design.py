@@ -206,3 +206,37 @@ def test_bad_inputs():
         design.nominal_position_plant(-1.0)
     with pytest.raises(ValueError, match="QFilterParams"):
         design.sensitivity(qr.QFilterParams(kind="notch", n_bandpass=2, bandwidth=40.0))
+
+
+@pytest.mark.parametrize("name", ["notch N=5 2s=20", "thesis N=5 2s=30", "classical"])
+def test_design_figure_markers_and_legends_stay_clear(name):
+    """Every marker lies wholly inside its log axes (a notch's exact zeros included) and
+    no legend covers a panel."""
+    fig = design.q_design_figure(DESIGNS[name], harmonics=W0 * np.arange(1, 6),
+                                 delta=1 / 1.15 - 1)
+    fig.canvas.draw()
+    for ax in fig.axes:
+        box = ax.get_window_extent()
+        legend = ax.get_legend()
+        assert legend is not None and not legend.get_window_extent().overlaps(box)
+        for line in ax.lines:
+            if line.get_marker() in (None, "None", "", " "):
+                continue
+            radius = 0.5 * line.get_markersize() * fig.dpi / 72.0
+            xy = ax.transData.transform(np.column_stack([line.get_xdata(), line.get_ydata()]))
+            assert np.all(np.isfinite(xy)), line.get_label()
+            assert np.all(xy[:, 1] - radius >= box.y0 - 0.5), line.get_label()
+            assert np.all(xy[:, 1] + radius <= box.y1 + 0.5), line.get_label()
+            assert np.all((xy[:, 0] >= box.x0) & (xy[:, 0] <= box.x1)), line.get_label()
+
+
+def test_design_figure_follows_pyplot_convention():
+    """No fig given: a pyplot figure (plt.show() shows it); fig given: pyplot untouched."""
+    before = set(plt.get_fignums())
+    fig = design.q_design_figure(DESIGNS["classical"])
+    assert fig.number in set(plt.get_fignums()) - before
+    plt.close(fig)
+    before = plt.get_fignums()
+    given = Figure()
+    assert design.q_design_figure(DESIGNS["classical"], fig=given) is given
+    assert plt.get_fignums() == before

@@ -7,7 +7,6 @@ The numerics (Jacobians, convergence, covariance health, E_dot) are tested in C+
 
 import math
 import pickle
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +14,7 @@ import pytest
 import quadrobust as qr
 from quadrobust import flight_data as fd
 
-DATA = Path(__file__).resolve().parents[1] / "data" / "battery_brownout_v6c.npz"
+DATA = fd.sample_log_path()  # the flight the package ships (quadrobust/data)
 
 
 @pytest.fixture(scope="module")

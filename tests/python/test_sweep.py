@@ -252,3 +252,60 @@ def test_dask_local_cluster_gives_the_threaded_numbers(base):
     assert workers == 2 and cluster.status.name == "closed"
     pd.testing.assert_frame_equal(_numbers(dask), _numbers(threads), check_exact=True)
     assert dask.rms_x.nunique() == len(dask)  # seeds and grid points really differ
+
+
+# ---- issue 11: seeds, windows and errors name the run ----------------------------------
+
+@pytest.mark.parametrize("seeds", [[-5], [1, 2**64], [1.5], ["2"]])
+def test_seeds_outside_the_uint64_range_are_refused_before_any_run(base, seeds):
+    with pytest.raises(ValueError, match=r"sweep seed \(.*\) must be an integer in 0 \.\. 2\*\*64 - 1"):
+        qr.sweep(base, {"duration": [6.0]}, seeds=seeds)
+
+
+def test_a_grid_seed_would_be_overwritten_so_it_is_refused(base):
+    with pytest.raises(ValueError, match="sweep grid 'seed'"):
+        qr.sweep(base, {"seed": [1, 2]})
+
+
+def test_a_window_past_a_runs_end_names_the_grid_point_before_any_run(base):
+    started = []
+    with ThreadPoolExecutor(1) as pool:
+        class Watching(Executor):
+            def submit(self, fn, *args, **kwargs):
+                started.append(args)
+                return pool.submit(fn, *args, **kwargs)
+
+        with pytest.raises(ValueError, match=r"^sweep run duration=3.0, seed=1: window_start "
+                                             r"\(5 s\) is past the end of the run: duration 3 s"):
+            qr.sweep(base, {"duration": [6.0, 3.0]}, executor=Watching())
+    assert started == []
+
+
+def test_an_invalid_grid_point_is_named(base):
+    with pytest.raises(ValueError, match=r"^sweep run position_dob.q.cutoff=-1.0, seed=2: .*cutoff"):
+        qr.sweep(base, {"position_dob.q.cutoff": [5.0, -1.0]}, seeds=[2])
+    with pytest.raises(ValueError, match=r"'position_dob.n_bandpass': 4294967296 is out of the "
+                                         r"field's integer range"):
+        qr.sweep(base, {"position_dob.n_bandpass": [2**32]})
+
+
+def test_an_exception_inside_a_run_names_its_grid_point_and_seed(base, monkeypatch):
+    sweep_module = sys.modules["quadrobust.sweep"]
+
+    def broken(scenario, window_start):
+        if scenario.position_dob.q.n_bandpass == 3 and scenario.seed == 2:
+            raise RuntimeError("solver failed")
+        return run_summary(scenario, window_start)
+
+    monkeypatch.setattr(sweep_module, "run_summary", broken)
+    with pytest.raises(RuntimeError, match=r"^sweep run position_dob.n_bandpass=3, seed=2: "
+                                           r"solver failed$"):
+        qr.sweep(base, {"position_dob.n_bandpass": [0, 3]}, seeds=[1, 2])
+
+
+def test_metrics_only_and_decimated_runs_sweep_with_any_window(base):
+    # the window is computed in the loop, so no full-rate log is needed for it
+    df = qr.sweep(base, {"log_series": [True, False], "log_every": [1, 10]}, window_start=1.5)
+    assert (df.status == "ok").all()
+    metrics = df.drop(columns=["log_series", "log_every", "wall_seconds"])
+    assert (metrics.nunique() == 1).all(), metrics

@@ -181,3 +181,71 @@ def test_shell_bad_arguments_exit_nonzero_without_traceback(argv, tmp_path):
                           capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 2
     assert "error" in done.stderr and "Traceback" not in done.stderr
+
+
+# ---- issue 11: windows, seeds, errors inside runs --------------------------------------
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--grid", "position_dob.q.n_bandpass=0,3", "--duration", "6", "--window-start", "10"],
+     "--window-start: window_start (10 s) is past the end of the run: duration 6 s, last step "
+     "at t = 5.999 s"),
+    (["--grid", "duration=4,8", "--window-start", "5"],
+     "sweep run duration=4, seed=1: window_start (5 s) is past the end of the run: duration 4 s"),
+    (["--grid", "duration=6", "--window-start", "inf"], "--window-start (inf) must be >= 0 and finite"),
+    (["--grid", "duration=6", "--duration", "inf"], "--duration (inf) must be > 0 and finite"),
+    (["--grid", "seed=1,2"], "sweep grid 'seed': the seeds come from seeds= (--seeds"),
+    (["--grid", "duration=-6"], "sweep run duration=-6, seed=1: "),
+    (["--grid", "position_dob.q.n_bandpass=99999999999"],
+     "99999999999 is out of the field's integer range"),
+])
+def test_a_window_past_the_run_and_bad_points_exit_2_before_any_run(argv, needle, capsys,
+                                                                     tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert _run(["hover", *argv, "--out", "t.csv"]) == 2
+    std = capsys.readouterr()
+    assert needle in std.err and std.err.startswith("quadrobust: error: ")
+    assert std.err.count("\n") == 1 and std.out == ""
+    assert list(tmp_path.iterdir()) == []  # nothing ran, nothing written
+
+
+@pytest.mark.parametrize("text", ["-1:3", "5,-2", f"{2**64}", f"{2**64 - 1}:{2**64 + 1}",
+                                  f"{2**64},", "1000000000"])
+def test_seeds_outside_the_uint64_range_are_usage_errors(text, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        _parser().parse_args(["sweep", "hover", "--grid", "duration=6", f"--seeds={text}"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert "each in 0 .. 2**64 - 1" in err or "seeds; at most 100000" in err
+    assert "Traceback" not in err
+    assert parse_seeds(f"{2**64 - 1},") == [2**64 - 1]
+    assert parse_seeds(f"{2**64 - 2}:{2**64}") == [2**64 - 2, 2**64 - 1]
+
+
+def test_an_error_inside_a_run_names_its_grid_point_and_seed(capsys, monkeypatch):
+    sweep_module = sys.modules["quadrobust.sweep"]
+    real = sweep_module.run_summary
+
+    def fails_on_seed_2(scenario, window_start):
+        if scenario.seed == 2:
+            raise MemoryError("std::bad_alloc")
+        return real(scenario, window_start)
+
+    monkeypatch.setattr(sweep_module, "run_summary", fails_on_seed_2)
+    assert _run(["hover", "--grid", "position_dob.q.n_bandpass=3", "--seeds", "2",
+                 "--duration", "2", "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("quadrobust: error: out of memory (sweep run "
+                          "position_dob.q.n_bandpass=3, seed=2: std::bad_alloc)")
+    assert err.count("\n") == 1
+
+
+def test_sweep_dob_is_applied_after_the_attitude_stack_as_run_does(capsys):
+    # helix_af with the sliding-mode controller has an attitude DOB slot: --dob sets it too
+    assert _run(["helix_af", "--dob", "thesis", "--attitude", "smc", "--grid", "duration=2",
+                 "--window-start", "1"]) == 0
+    row = capsys.readouterr().out.strip().splitlines()[1].split(",")
+    stack = experiments.configure_stack(experiments.preset("helix_af"), attitude="smc")
+    base = experiments.configure(stack, "thesis")
+    assert base.attitude_dob.mode.name == "observer" and base.attitude_dob.q.n_bandpass == 5
+    expected = qr.sweep(base, {"duration": [2]}, seeds=[1], window_start=1.0)
+    assert float(row[3]) == float(expected.rms_x[0])

@@ -62,4 +62,15 @@ void require_greater(std::string_view owner, std::string_view field, double valu
   }
 }
 
+void require_positive_std(std::string_view owner, std::string_view field, double value) {
+  // sqrt(DBL_MIN) and sqrt(DBL_MAX): the range whose squares are normal and finite.
+  constexpr double kMin = 1.4916681462400413e-154;
+  constexpr double kMax = 1.3407807929942596e154;
+  if (!std::isfinite(value) || !(value >= kMin) || !(value <= kMax)) {
+    throw_invalid_field(owner, field, value,
+                        "be finite and > 0 with a representable variance (value^2 normal: "
+                        "1.5e-154 <= value <= 1.3e154)");
+  }
+}
+
 }  // namespace quadrobust

@@ -51,15 +51,56 @@ void AttitudeAllocatorParams::validate() const {
   require_nonnegative(kOwner, "yaw_weight", yaw_weight);
   require_positive(kOwner, "nominal_mass", nominal_mass);
   require_positive(kOwner, "gravity", gravity);
+  // The position loop acts through phi, theta and U1: each must be able to move (psi may be
+  // fixed by equal bounds or a zero rate), and hover, z = [0, 0, psi, m_n g], must be
+  // reachable (the closed loop starts there; AttitudeAllocator::reset() requires it).
+  for (int i : {0, 1, 3}) {
+    const std::string idx = "[" + std::to_string(i) + "]";
+    if (!(rate_limit(i) > 0.0)) {
+      throw_invalid_field(kOwner, "rate_limit" + idx, rate_limit(i),
+                          std::string("be > 0: with 0 ") + kNames[i] +
+                              " can never leave its start value and the position loop loses that axis");
+    }
+    if (!(lower(i) < upper(i))) {
+      throw_invalid_field(kOwner, "lower" + idx, lower(i),
+                          "be < upper" + idx + " (" + format_value(upper(i)) + "): " + kNames[i] +
+                              " must be free to move for the position loop to act");
+    }
+  }
+  for (int i = 0; i < 2; ++i) {
+    const std::string idx = "[" + std::to_string(i) + "]";
+    if (!(lower(i) <= 0.0)) {
+      throw_invalid_field(kOwner, "lower" + idx, lower(i), "be <= 0 so that level flight (hover) is inside the box");
+    }
+    if (!(upper(i) >= 0.0)) {
+      throw_invalid_field(kOwner, "upper" + idx, upper(i), "be >= 0 so that level flight (hover) is inside the box");
+    }
+  }
+  const double weight = nominal_mass * gravity;
+  if (!(lower(3) < weight)) {
+    throw_invalid_field(kOwner, "lower[3]", lower(3),
+                        "be < nominal_mass gravity (" + format_value(weight) + " N) so that hover is feasible");
+  }
+  if (!(upper(3) > weight)) {
+    throw_invalid_field(kOwner, "upper[3]", upper(3),
+                        "be > nominal_mass gravity (" + format_value(weight) + " N) so that hover is feasible");
+  }
   require_positive(kOwner, "min_vertical_acceleration", min_vertical_acceleration);
   if (!(min_vertical_acceleration < gravity)) {
     throw_invalid_field(kOwner, "min_vertical_acceleration", min_vertical_acceleration,
                         "be < gravity (" + format_value(gravity) + ") so that hover is feasible");
   }
-  if (!(max_iterations >= 1)) {
-    throw_invalid_field(kOwner, "max_iterations", max_iterations, "be >= 1");
+  if (!(max_iterations >= 1 && max_iterations <= kMaxIterations)) {
+    throw_invalid_field(kOwner, "max_iterations", max_iterations,
+                        "be within [1, " + std::to_string(kMaxIterations) +
+                            "]: a call that cannot converge runs them all, in every control step");
   }
   require_positive(kOwner, "tolerance", tolerance);
+  if (!(tolerance >= kMinTolerance)) {
+    throw_invalid_field(kOwner, "tolerance", tolerance,
+                        "be >= 1e-14: a step below it is not resolved in double precision at the "
+                        "magnitudes of z (eps 36 N = 8e-15 N), so the step test could never stop");
+  }
 }
 
 Eigen::Vector3d allocation_output(const Eigen::Vector4d& z, double nominal_mass, double gravity) {

@@ -88,11 +88,18 @@ Eigen::Vector3d nyquist_loop_gain(const NestedAttitudeParams& p, double dt) {
   return c.cwiseProduct((rate_path.array() + k).matrix()).cwiseQuotient(p.nominal_inertia);
 }
 
-NestedAttitudeController::NestedAttitudeController(const NestedAttitudeParams& params, double dt)
-    : params_(params), dt_(dt) {
-  params_.validate();
+void NestedAttitudeParams::validate_sampling(double dt) const {
+  validate();
   require_positive(kController, "dt", dt);
-  const Eigen::Vector3d g = nyquist_loop_gain(params_, dt_);
+  for (int i = 0; i < 3; ++i) {
+    if (!(angle_kp(i) * dt < 2.0 * (1.0 + angle_kd(i)))) {
+      throw_invalid_field("NestedAttitudeParams", "angle_kp[" + std::to_string(i) + "]", angle_kp(i),
+                          "be < 2 (1 + angle_kd) / dt = " + format_value(2.0 * (1.0 + angle_kd(i)) / dt) +
+                              ": the sampled angle loop e_{k+1} = (1 - angle_kp dt / (1 + angle_kd)) e_k "
+                              "diverges otherwise");
+    }
+  }
+  const Eigen::Vector3d g = nyquist_loop_gain(*this, dt);
   for (int i = 0; i < 3; ++i) {
     if (!(g(i) < 1.0)) {
       throw_invalid_field(kController, "dt", dt,
@@ -102,6 +109,11 @@ NestedAttitudeController::NestedAttitudeController(const NestedAttitudeParams& p
                               std::to_string(i) + " has " + format_value(g(i)));
     }
   }
+}
+
+NestedAttitudeController::NestedAttitudeController(const NestedAttitudeParams& params, double dt)
+    : params_(params), dt_(dt) {
+  params_.validate_sampling(dt);
 }
 
 void NestedAttitudeController::reset() {

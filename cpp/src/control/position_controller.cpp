@@ -1,5 +1,6 @@
 #include "quadrobust/control/position_controller.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -11,6 +12,7 @@ namespace quadrobust {
 
 namespace {
 constexpr double kHalfPi = 1.5707963267948966;
+constexpr double kPi = 3.14159265358979323846;
 }  // namespace
 
 void PositionControllerParams::validate() const {
@@ -26,7 +28,7 @@ void PositionControllerParams::validate() const {
                               ") for a stable loop (Routh)");
     }
   }
-  require_finite(kOwner, "yaw_reference", yaw_reference);
+  require_in_range(kOwner, "yaw_reference", yaw_reference, -kPi, kPi);
   if (!std::isfinite(max_tilt) || !(max_tilt > 0.0) || !(max_tilt < kHalfPi)) {
     throw_invalid_field(kOwner, "max_tilt", max_tilt, "be finite and within (0, pi/2)");
   }
@@ -47,10 +49,53 @@ void PositionControllerParams::validate() const {
   require_greater(kOwner, "max_thrust", max_thrust, weight, "nominal_mass gravity");
 }
 
+double position_loop_spectral_radius(double kp, double kd, double ki, double dt) {
+  require_positive("position_loop_spectral_radius", "dt", dt);
+  const double h = 0.5 * dt * dt;
+  if (ki == 0.0) {
+    // Without integral action the integral is an unused state (eigenvalue exactly 1 that
+    // never feeds back): the loop is the [p, v] block.
+    Eigen::Matrix2d a;
+    a << 1.0 - kp * h, dt - kd * h, -kp * dt, 1.0 - kd * dt;
+    return a.eigenvalues().cwiseAbs().maxCoeff();
+  }
+  Eigen::Matrix3d a;
+  a << 1.0 - kp * h, dt - kd * h, ki * h,
+       -kp * dt, 1.0 - kd * dt, ki * dt,
+       -dt, 0.0, 1.0;
+  const Eigen::Vector3cd z = a.eigenvalues();
+  return z.cwiseAbs().maxCoeff();
+}
+
+void PositionControllerParams::validate_sampling(double dt) const {
+  validate();
+  require_positive("PositionController", "dt", dt);
+  for (int i = 0; i < 3; ++i) {
+    const double radius = position_loop_spectral_radius(kp(i), kd(i), ki(i), dt);
+    if (radius < 1.0) continue;
+    // Name the gain that dominates at this dt (each normalised to a number of steps); if
+    // none is large, the loop is too slow for its pole to leave z = 1 in rounding: kp.
+    const double normalised[3] = {kp(i) * dt * dt, kd(i) * dt, ki(i) * dt * dt * dt};
+    const char* names[3] = {"kp", "kd", "ki"};
+    const double values[3] = {kp(i), kd(i), ki(i)};
+    int worst = 0;
+    for (int j = 1; j < 3; ++j) {
+      if (normalised[j] > normalised[worst]) worst = j;
+    }
+    if (normalised[worst] < 0.1) worst = 0;
+    throw_invalid_field(
+        "PositionControllerParams", std::string(names[worst]) + "[" + std::to_string(i) + "]",
+        values[worst],
+        "give a stable sampled loop at dt = " + format_value(dt) + " s: with kp = " +
+            format_value(kp(i)) + ", kd = " + format_value(kd(i)) + ", ki = " + format_value(ki(i)) +
+            " the ideal loop (double integrator, zero-order hold) has a pole at |z| = " +
+            format_value(radius) + " >= 1");
+  }
+}
+
 PositionController::PositionController(const PositionControllerParams& params, double dt)
     : params_(params), dt_(dt) {
-  params_.validate();
-  require_positive("PositionController", "dt", dt);
+  params_.validate_sampling(dt);
   sin_yaw_ = std::sin(params_.yaw_reference);
   cos_yaw_ = std::cos(params_.yaw_reference);
 }

@@ -12,6 +12,26 @@ void ReferenceAngleFilterParams::validate() const {
   require_positive(kOwner, "damping", damping);
 }
 
+double ReferenceAngleFilterParams::fastest_pole() const {
+  return damping > 1.0 ? natural_frequency * (damping + std::sqrt((damping - 1.0) * (damping + 1.0)))
+                       : natural_frequency;
+}
+
+void ReferenceAngleFilterParams::validate_sampling(double dt) const {
+  validate();
+  require_positive("ReferenceAngleFilter", "dt", dt);
+  constexpr double kPi = 3.14159265358979323846;
+  const double pole = fastest_pole();
+  if (!(pole * dt < kPi)) {
+    const bool damping_dominates = damping > 1.0 && pole > 2.0 * natural_frequency;
+    throw_invalid_field("ReferenceAngleFilterParams", damping_dominates ? "damping" : "natural_frequency",
+                        damping_dominates ? damping : natural_frequency,
+                        "keep the fastest pole wn (zeta + sqrt(zeta^2 - 1)) = " + format_value(pole) +
+                            " rad/s below the Nyquist frequency pi/dt = " + format_value(kPi / dt) +
+                            " rad/s: a faster filter settles within one sample");
+  }
+}
+
 Eigen::Matrix2d ReferenceAngleFilter::transition_matrix(double natural_frequency, double damping,
                                                         double t) {
   const double wn = natural_frequency;
@@ -49,8 +69,7 @@ Eigen::Matrix2d ReferenceAngleFilter::transition_matrix(double natural_frequency
 
 ReferenceAngleFilter::ReferenceAngleFilter(const ReferenceAngleFilterParams& params, double dt)
     : params_(params), dt_(dt) {
-  params_.validate();
-  require_positive("ReferenceAngleFilter", "dt", dt);
+  params_.validate_sampling(dt);
   phi_ = transition_matrix(params_.natural_frequency, params_.damping, dt_);
   reset();
 }

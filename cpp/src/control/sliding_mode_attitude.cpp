@@ -29,6 +29,39 @@ void SlidingModeParams::validate() const {
   require_positive(kOwner, "nominal_inertia", nominal_inertia);
 }
 
+void SlidingModeParams::validate_sampling(double dt) const {
+  validate();
+  require_positive("SlidingModeAttitudeController", "dt", dt);
+  constexpr const char* kOwner = "SlidingModeParams";
+  for (int i = 0; i < 3; ++i) {
+    const std::string idx = "[" + std::to_string(i) + "]";
+    const double layer_gain = boundary_layer > 0.0 ? k_switch(i) / boundary_layer : 0.0;
+    const double rate_gain = k_d(i) + layer_gain + eta(i) * upsilon(i);
+    if (!(rate_gain * dt < 2.0)) {
+      // Name the term that contributes most.
+      const double terms[3] = {k_d(i), layer_gain, eta(i) * upsilon(i)};
+      const int worst = terms[1] > terms[0] && terms[1] >= terms[2] ? 1 : (terms[2] > terms[0] ? 2 : 0);
+      const std::string rule =
+          "keep the rate gain c = k_d + k_switch / boundary_layer + eta upsilon = " +
+          format_value(rate_gain) + " below 2 / dt = " + format_value(2.0 / dt) +
+          ": the held loop's fast mode e'_{k+1} = (1 - c dt) e'_k diverges otherwise";
+      if (worst == 1) {
+        throw_invalid_field(kOwner, "boundary_layer", boundary_layer,
+                            "be 0 or large enough (k_switch" + idx + " = " + format_value(k_switch(i)) +
+                                ") to " + rule);
+      }
+      throw_invalid_field(kOwner, (worst == 0 ? "k_d" : "upsilon") + idx,
+                          worst == 0 ? k_d(i) : upsilon(i), rule);
+    }
+    if (!(std::sqrt(alpha(i)) * dt < 1.0)) {
+      throw_invalid_field(kOwner, "alpha" + idx, alpha(i),
+                          "be < 1 / dt^2 = " + format_value(1.0 / (dt * dt)) +
+                              " (sqrt(alpha) dt < 1): the sampled sliding dynamics, an undamped "
+                              "pair at sqrt(alpha) rad/s, grow by more than 20 % per sample beyond");
+    }
+  }
+}
+
 void signed_power_and_derivative(double e, double eta, double& value, double& derivative) {
   const double power = std::pow(std::abs(e), eta - 1.0);  // |e|^eta sgn e = e |e|^(eta-1)
   value = e * power;
@@ -62,8 +95,7 @@ Eigen::Vector3d attitude_coupling(const Eigen::Vector3d& euler_rates, const Eige
 SlidingModeAttitudeController::SlidingModeAttitudeController(const SlidingModeParams& params,
                                                              double dt)
     : params_(params), dt_(dt) {
-  params_.validate();
-  require_positive("SlidingModeAttitudeController", "dt", dt);
+  params_.validate_sampling(dt);
 }
 
 SlidingModeOutput SlidingModeAttitudeController::update(const AttitudeReference& reference,

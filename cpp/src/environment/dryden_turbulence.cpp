@@ -6,6 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "quadrobust/common/validation.hpp"
 
@@ -123,6 +124,16 @@ void DrydenParams::validate() const {
   require_nonnegative(kOwner, "wind_speed_at_20ft", wind_speed_at_20ft);
   require_nonnegative(kOwner, "airspeed", airspeed);
   require_positive(kOwner, "min_advection_speed", min_advection_speed);
+  const std::pair<const char*, double> speeds[] = {{"wind_speed_at_20ft", wind_speed_at_20ft},
+                                                   {"airspeed", airspeed},
+                                                   {"min_advection_speed", min_advection_speed}};
+  for (const auto& [name, speed] : speeds) {
+    if (!(speed < kSpeedOfSound)) {
+      throw_invalid_field(kOwner, name, speed,
+                          "be < the speed of sound (340.29 m/s): beyond Mach 1 the air is "
+                          "compressible and the Dryden model does not apply");
+    }
+  }
 }
 
 DrydenParams DrydenParams::light(double altitude) {

@@ -121,6 +121,25 @@ PeriodicDisturbance::PeriodicDisturbance(std::vector<HarmonicSeries> series,
   compile();
 }
 
+void PeriodicDisturbance::validate_sampling(double spacing) const {
+  require_positive(kOwner, "sampling spacing", spacing);
+  const double nyquist = kPi / spacing;
+  for (std::size_t k = 0; k < series_.size(); ++k) {
+    const std::size_t n = series_[k].harmonics();
+    if (n == 0) continue;
+    const double top = static_cast<double>(n) * series_[k].fundamental;
+    if (!(top < nyquist)) {
+      throw_invalid_field(
+          std::string(kOwner) + ".series[" + std::to_string(k) + "]", "fundamental",
+          series_[k].fundamental,
+          "keep its highest harmonic " + std::to_string(n) + " w0 = " + format_value(top) +
+              " rad/s below the Nyquist frequency pi / spacing = " + format_value(nyquist) +
+              " rad/s of the RK4 stage grid (spacing dt / (2 substeps) = " + format_value(spacing) +
+              " s): a faster harmonic is aliased (raise substeps or lower dt)");
+    }
+  }
+}
+
 void PeriodicDisturbance::compile() {
   compiled_.clear();
   sin_coeff_.clear();

@@ -8,6 +8,7 @@ namespace quadrobust {
 PeriodicSampler::PeriodicSampler(const PeriodicDisturbance& disturbance, double spacing)
     : disturbance_(disturbance), spacing_(spacing) {
   require_positive("PeriodicSampler", "spacing", spacing);
+  disturbance.validate_sampling(spacing);
   const std::size_t n = disturbance.series().size();
   fundamental_.resize(n);
   sin_.resize(n);

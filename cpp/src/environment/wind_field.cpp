@@ -28,6 +28,12 @@ Eigen::Matrix3d heading_rotation(const Eigen::Vector3d& mean) {
 
 void WindParams::validate() const {
   require_finite("WindParams", "mean_velocity", mean_velocity);
+  const double speed = mean_velocity.norm();
+  if (!(speed < DrydenParams::kSpeedOfSound)) {
+    throw_invalid_field("WindParams", "|mean_velocity|", speed,
+                        "be < the speed of sound (340.29 m/s): the linear drag of the plant "
+                        "describes incompressible air only");
+  }
   turbulence.validate();
 }
 

@@ -82,12 +82,14 @@ Eigen::Vector3d level_field(const Eigen::Vector3d& m, double roll, double pitch)
 
 void AttitudeEkfParams::validate() const {
   constexpr const char* kOwner = "AttitudeEkfParams";
-  require_positive(kOwner, "gyro_noise_density", gyro_noise_density);
-  require_positive(kOwner, "gyro_bias_random_walk", gyro_bias_random_walk);
-  require_positive(kOwner, "accel_noise_std", accel_noise_std);
-  require_positive(kOwner, "yaw_noise_std", yaw_noise_std);
-  require_positive(kOwner, "initial_angle_std", initial_angle_std);
-  require_positive(kOwner, "initial_bias_std", initial_bias_std);
+  // The filter squares these into variances: each square must be a positive, finite
+  // double (a 1e-300 std squares to exactly 0 and silently removes that noise or state).
+  require_positive_std(kOwner, "gyro_noise_density", gyro_noise_density);
+  require_positive_std(kOwner, "gyro_bias_random_walk", gyro_bias_random_walk);
+  require_positive_std(kOwner, "accel_noise_std", accel_noise_std);
+  require_positive_std(kOwner, "yaw_noise_std", yaw_noise_std);
+  require_positive_std(kOwner, "initial_angle_std", initial_angle_std);
+  require_positive_std(kOwner, "initial_bias_std", initial_bias_std);
   require_positive(kOwner, "gravity", gravity);
   require_nonnegative(kOwner, "accel_gate", accel_gate);
   if (accel_gate_mode != AccelGateMode::skip && accel_gate_mode != AccelGateMode::inflate) {
@@ -273,6 +275,12 @@ bool AttitudeEkf::accelerometer_update(const Eigen::Vector3d& specific_force,
       }
       const double ratio = deviation / limit;
       variance *= ratio * ratio;
+      if (!std::isfinite(variance)) {
+        // A gate so tight (or a deviation so large) that the variance overflows: the
+        // sample carries no information, and the update with R = inf would give 0 * inf.
+        ++accel_skipped_;
+        return false;
+      }
       ++accel_downweighted_;
     }
   }

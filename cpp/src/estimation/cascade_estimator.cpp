@@ -18,25 +18,30 @@ void CascadeEstimatorParams::validate() const {
   }
 }
 
-namespace {
-double checked_dt(double dt) {
+void CascadeEstimatorParams::validate_sampling(double dt) const {
+  validate();
   require_positive("CascadeEstimator", "dt", dt);
+  // Same stability demand as PassThroughEstimator's explicit observer update.
+  if (!(observer_bandwidth * dt < 1.0)) {
+    throw_invalid_field("CascadeEstimatorParams", "observer_bandwidth", observer_bandwidth,
+                        "satisfy observer_bandwidth * dt < 1 (dt = " + format_value(dt) + " s)");
+  }
+  if (!(3.0 * acceleration_aiding_bandwidth * dt < 1.0)) {
+    throw_invalid_field("CascadeEstimatorParams", "acceleration_aiding_bandwidth",
+                        acceleration_aiding_bandwidth,
+                        "satisfy 3 acceleration_aiding_bandwidth * dt < 1 (dt = " + format_value(dt) + " s)");
+  }
+}
+
+namespace {
+double checked_dt(const CascadeEstimatorParams& params, double dt) {
+  params.validate_sampling(dt);
   return dt;
 }
 }  // namespace
 
 CascadeEstimator::CascadeEstimator(const CascadeEstimatorParams& params, double dt)
-    : params_((params.validate(), params)), dt_(checked_dt(dt)), ekf_(params.ekf), rate_kf_(params.rate, dt) {
-  // Same stability demand as PassThroughEstimator's explicit observer update.
-  if (!(params_.observer_bandwidth * dt < 1.0)) {
-    throw_invalid_field("CascadeEstimatorParams", "observer_bandwidth", params_.observer_bandwidth,
-                        "satisfy observer_bandwidth * dt < 1 (dt = " + format_value(dt) + " s)");
-  }
-  if (!(3.0 * params_.acceleration_aiding_bandwidth * dt < 1.0)) {
-    throw_invalid_field("CascadeEstimatorParams", "acceleration_aiding_bandwidth",
-                        params_.acceleration_aiding_bandwidth,
-                        "satisfy 3 acceleration_aiding_bandwidth * dt < 1 (dt = " + format_value(dt) + " s)");
-  }
+    : params_(params), dt_(checked_dt(params, dt)), ekf_(params.ekf), rate_kf_(params.rate, dt) {
   reset(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
 }
 

@@ -1,5 +1,7 @@
 #include "quadrobust/estimation/pass_through_estimator.hpp"
 
+#include <string>
+
 #include "quadrobust/common/validation.hpp"
 #include "quadrobust/model/rotations.hpp"
 
@@ -7,27 +9,34 @@ namespace quadrobust {
 
 namespace {
 constexpr std::uint64_t kAttitudeNoiseStream = 0xE5A0001;
+constexpr double kPi = 3.14159265358979323846;
 }
 
 void PassThroughEstimatorParams::validate() const {
   constexpr const char* kOwner = "PassThroughEstimatorParams";
-  require_nonnegative(kOwner, "attitude_noise_std", attitude_noise_std);
-  require_finite(kOwner, "attitude_bias", attitude_bias);
+  require_in_range(kOwner, "attitude_noise_std", attitude_noise_std, 0.0, kPi);
+  for (int i = 0; i < 3; ++i) {
+    require_in_range(kOwner, "attitude_bias[" + std::to_string(i) + "]", attitude_bias(i), -kPi, kPi);
+  }
   require_positive(kOwner, "observer_bandwidth", observer_bandwidth);
   require_positive(kOwner, "gravity", gravity);
+}
+
+void PassThroughEstimatorParams::validate_sampling(double dt) const {
+  validate();
+  require_positive("PassThroughEstimator", "dt", dt);
+  // The explicit observer update below is stable for w_o dt < 1 (both poles inside the
+  // unit circle with margin); demand it rather than produce a silently unstable estimate.
+  if (!(observer_bandwidth * dt < 1.0)) {
+    throw_invalid_field("PassThroughEstimatorParams", "observer_bandwidth", observer_bandwidth,
+                        "satisfy observer_bandwidth * dt < 1 (dt = " + format_value(dt) + " s)");
+  }
 }
 
 PassThroughEstimator::PassThroughEstimator(const PassThroughEstimatorParams& params, double dt,
                                            std::uint64_t seed)
     : params_(params), dt_(dt), noise_(seed, kAttitudeNoiseStream) {
-  params_.validate();
-  require_positive("PassThroughEstimator", "dt", dt);
-  // The explicit observer update below is stable for w_o dt < 1 (both poles inside the
-  // unit circle with margin); demand it rather than produce a silently unstable estimate.
-  if (!(params_.observer_bandwidth * dt < 1.0)) {
-    throw_invalid_field("PassThroughEstimatorParams", "observer_bandwidth", params_.observer_bandwidth,
-                        "satisfy observer_bandwidth * dt < 1 (dt = " + format_value(dt) + " s)");
-  }
+  params_.validate_sampling(dt);
 }
 
 void PassThroughEstimator::reset(const Eigen::Vector3d& position, const Eigen::Vector3d& velocity,

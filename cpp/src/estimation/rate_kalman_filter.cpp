@@ -8,10 +8,12 @@ namespace quadrobust {
 
 void RateKalmanFilterParams::validate() const {
   constexpr const char* kOwner = "RateKalmanFilterParams";
-  require_positive(kOwner, "jerk_noise_density", jerk_noise_density);
-  require_positive(kOwner, "measurement_noise_std", measurement_noise_std);
-  require_positive(kOwner, "initial_rate_std", initial_rate_std);
-  require_positive(kOwner, "initial_acceleration_std", initial_acceleration_std);
+  // Squared into variances: each square must be a positive, finite double (a jerk
+  // density of 1e-259 squares to 0 and freezes the rate estimate).
+  require_positive_std(kOwner, "jerk_noise_density", jerk_noise_density);
+  require_positive_std(kOwner, "measurement_noise_std", measurement_noise_std);
+  require_positive_std(kOwner, "initial_rate_std", initial_rate_std);
+  require_positive_std(kOwner, "initial_acceleration_std", initial_acceleration_std);
 }
 
 RateKalmanFilter::RateKalmanFilter(const RateKalmanFilterParams& params, double dt)

@@ -105,8 +105,22 @@ void QFilterParams::validate() const {
   require_positive(kOwner, "cutoff", cutoff);
   require_positive(kOwner, "fundamental", fundamental);
   if (n_bandpass < 0) throw_invalid_field(kOwner, "n_bandpass", n_bandpass, "be >= 0");
+  if (n_bandpass > kMaxBands) {
+    // A cost bound, not an accuracy one (q_filter.hpp): building is O(N^2).
+    throw_invalid_field(kOwner, "n_bandpass", n_bandpass,
+                        "be <= " + std::to_string(kMaxBands) +
+                            ": building the bank costs O(n_bandpass^2) (0.1 s at 1000, 8 s at "
+                            "10 000) and every update O(n_bandpass)");
+  }
   require_positive(kOwner, "bandwidth", bandwidth);
   if (order < 1) throw_invalid_field(kOwner, "order", order, "be >= 1");
+  if (order > kMaxBinomialOrder) {
+    throw_invalid_field(kOwner, "order", order,
+                        "be <= " + std::to_string(kMaxBinomialOrder) +
+                            ": the binomial Q = sum_m C(k,m) (-1)^(m+1) (g/(s+g))^m cancels "
+                            "coefficients of size 2^k: from k = 31 the discrete s Q (from 46 the "
+                            "discrete Q) is no longer within 1 % of the analytic response");
+  }
   require_nonnegative(kOwner, "lower_corner_floor", lower_corner_floor);
 
   if (n_bandpass == 0) return;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "quadrobust/common/validation.hpp"
@@ -18,7 +19,11 @@ double gain(const QFilterParams& p, double omega) { return std::abs(q_filter_res
 
 QFilterDesign design_summary(const QFilterParams& params, int n_harmonics, double low_frequency) {
   params.validate();
-  if (n_harmonics < 0) throw_invalid_field("design_summary", "n_harmonics", n_harmonics, "be >= 0");
+  if (n_harmonics < 0 || n_harmonics > QFilterParams::kMaxBands) {
+    throw_invalid_field("design_summary", "n_harmonics", n_harmonics,
+                        "be within [0, " + std::to_string(QFilterParams::kMaxBands) +
+                            "] (QFilterParams.kMaxBands, the most harmonics a Q can target)");
+  }
   require_nonnegative("design_summary", "low_frequency", low_frequency);
 
   const double g = params.cutoff;
@@ -39,6 +44,12 @@ QFilterDesign design_summary(const QFilterParams& params, int n_harmonics, doubl
   for (int i = 1; i <= n_harmonics; ++i) special.push_back(i * w0);
   const double lo = 1e-2 * *std::min_element(special.begin(), special.end());
   const double hi = 1e2 * *std::max_element(special.begin(), special.end());
+  if (!std::isfinite(hi) || !(lo > 0.0)) {
+    throw_invalid_field("design_summary", "frequency range", hi,
+                        "be finite and positive: 1e-2 x the lowest and 1e2 x the highest corner or "
+                        "harmonic (from cutoff, fundamental, bandwidth and n_harmonics) must be "
+                        "representable");
+  }
 
   std::vector<double> grid;
   grid.reserve(kGridPoints + special.size() + 1);

@@ -76,9 +76,10 @@ StateVector Quadrotor::derivative(const StateVector& x, const EulerTrig& trig,
   return dx;
 }
 
-void Quadrotor::check_step(double dt, int substeps) {
+void Quadrotor::check_step(double dt, int substeps) const {
   require_positive("Quadrotor.step", "dt", dt);
   if (substeps < 1) throw_invalid_field("Quadrotor.step", "substeps", substeps, "be >= 1");
+  params_.validate_integration_step(dt / substeps);
 }
 
 QuadrotorState Quadrotor::hover_state(const Eigen::Vector3d& position, double yaw) const {

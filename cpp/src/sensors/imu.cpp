@@ -36,8 +36,10 @@ void ImuParams::validate() const {
   require_finite(owner, "magnetic_field", magnetic_field);
   require_nonnegative(owner, "mag_noise_density", mag_noise_density);
   require_finite(owner, "mag_bias", mag_bias);
-  require_nonnegative(owner, "yaw_noise_std", yaw_noise_std);
-  require_finite(owner, "yaw_bias", yaw_bias);
+  // Heading errors: beyond pi a bias is the same bias wrapped, and a noise std beyond pi
+  // leaves no heading information (the reading is wrapped to (-pi, pi]).
+  require_in_range(owner, "yaw_noise_std", yaw_noise_std, 0.0, kPi);
+  require_in_range(owner, "yaw_bias", yaw_bias, -kPi, kPi);
   require_positive(owner, "gravity", gravity);
 }
 

@@ -33,7 +33,8 @@ StreamingConvexHull::StreamingConvexHull(std::size_t buffer, std::size_t hull_re
     : buffer_(std::max<std::size_t>(buffer, 1)) {
   hull_.reserve(hull_reserve);
   pending_.reserve(buffer_);
-  work_.reserve(buffer_ + hull_reserve);
+  work_.reserve(hull_reserve);
+  merged_.reserve(buffer_ + hull_reserve);
 }
 
 void StreamingConvexHull::add(double x, double y) {
@@ -42,13 +43,31 @@ void StreamingConvexHull::add(double x, double y) {
                                 format_value(y) + ") must be finite");
   }
   const Point p{x, y};
-  if (inside_filter(p)) return;
+  if (inside(p)) return;
   pending_.push_back(p);
   if (pending_.size() >= buffer_) merge();
 }
 
+bool StreamingConvexHull::inside(const Point& p) {
+  const std::size_t n = hull_.size();
+  if (n < 3) return false;
+  const Point& o = hull_[0];
+  // Outside the angle the polygon spans at its first vertex: outside.
+  if (cross(o, hull_[1], p) < 0 || cross(o, hull_[n - 1], p) > 0) return false;
+  // The fan triangle (o, hull_[i], hull_[i+1]) whose angle holds p, walked to from the last one.
+  std::size_t i = wedge_;
+  while (i > 1 && cross(o, hull_[i], p) < 0) --i;
+  while (i + 2 < n && cross(o, hull_[i + 1], p) > 0) ++i;
+  wedge_ = i;
+  return cross(hull_[i], hull_[i + 1], p) >= 0;  // on the inner side of the hull's edge
+}
+
 void StreamingConvexHull::monotone_chain(std::vector<Point>& points, std::vector<Point>& hull) {
   std::sort(points.begin(), points.end());
+  monotone_chain_sorted(points, hull);
+}
+
+void StreamingConvexHull::monotone_chain_sorted(std::vector<Point>& points, std::vector<Point>& hull) {
   points.erase(std::unique(points.begin(), points.end()), points.end());
   hull.clear();
   if (points.size() < 3) {
@@ -70,45 +89,27 @@ void StreamingConvexHull::monotone_chain(std::vector<Point>& points, std::vector
 
 void StreamingConvexHull::merge() {
   if (pending_.empty()) return;
-  work_.assign(hull_.begin(), hull_.end());
-  work_.insert(work_.end(), pending_.begin(), pending_.end());
-  pending_.clear();
-  monotone_chain(work_, hull_);
-  update_filter();
-}
-
-void StreamingConvexHull::update_filter() {
-  // The hull's extreme vertices along +-x, +-y, +-(x + y), +-(x - y), in the hull's own
-  // (counter-clockwise) order: a convex polygon inside the hull.
-  filter_size_ = 0;
-  if (hull_.size() < 3) return;
-  std::array<std::size_t, 8> best{};
-  std::array<double, 8> score;
-  score.fill(-INFINITY);
-  for (std::size_t i = 0; i < hull_.size(); ++i) {
-    const Point& p = hull_[i];
-    const double s[8] = {p.x, -p.x, p.y, -p.y, p.x + p.y, -p.x - p.y, p.x - p.y, p.y - p.x};
-    for (std::size_t d = 0; d < 8; ++d) {
-      if (s[d] > score[d]) {
-        score[d] = s[d];
-        best[d] = i;
-      }
+  // The hull's vertices in lexicographic order without a sort: counter-clockwise from the
+  // smallest, they rise along the lower chain to the largest and fall back along the upper
+  // one, so the two chains are merged. Only the waiting points are sorted.
+  std::sort(pending_.begin(), pending_.end());
+  std::size_t top = 0;  // the largest vertex ends the lower chain
+  for (std::size_t i = 1; i < hull_.size(); ++i) {
+    if (hull_[top] < hull_[i]) top = i;
+  }
+  work_.clear();
+  if (!hull_.empty()) {
+    std::size_t lo = 0, hi = hull_.size();  // lower chain [0, top], upper chain reversed (top, n)
+    while (lo <= top || hi > top + 1) {
+      const bool take_lower = hi <= top + 1 || (lo <= top && hull_[lo] < hull_[hi - 1]);
+      work_.push_back(take_lower ? hull_[lo++] : hull_[--hi]);
     }
   }
-  std::sort(best.begin(), best.end());
-  const auto end = std::unique(best.begin(), best.end());
-  for (auto it = best.begin(); it != end; ++it) filter_[static_cast<std::size_t>(filter_size_++)] = hull_[*it];
-  if (filter_size_ < 3) filter_size_ = 0;
-}
-
-bool StreamingConvexHull::inside_filter(const Point& p) const {
-  if (filter_size_ == 0) return false;
-  for (int i = 0; i < filter_size_; ++i) {
-    const Point& a = filter_[static_cast<std::size_t>(i)];
-    const Point& b = filter_[static_cast<std::size_t>((i + 1) % filter_size_)];
-    if (cross(a, b, p) < 0) return false;  // strictly right of a counter-clockwise edge
-  }
-  return true;  // inside or on the polygon, so inside or on the hull
+  merged_.resize(work_.size() + pending_.size());  // within its reserve: no allocation
+  std::merge(work_.begin(), work_.end(), pending_.begin(), pending_.end(), merged_.begin());
+  pending_.clear();
+  monotone_chain_sorted(merged_, hull_);
+  wedge_ = 1;
 }
 
 double StreamingConvexHull::area() const {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "quadrobust/common/angles.hpp"
 #include "quadrobust/common/validation.hpp"
 
 namespace quadrobust {
@@ -15,20 +16,20 @@ constexpr double kChi2Two95 = 5.991464547107979;
 }  // namespace
 
 MetricsAccumulator::MetricsAccumulator(double window_start, bool xy_area)
-    : window_start_(window_start), xy_area_(xy_area), hull_(xy_area ? 4096 : 1, xy_area ? 4096 : 0) {
+    : window_start_(window_start), xy_area_(xy_area), hull_(xy_area ? 2048 : 1, xy_area ? 4096 : 0) {
   require_finite("MetricsAccumulator", "window_start", window_start);
 }
 
-void MetricsAccumulator::add(double t, const Eigen::Vector3d& position,
-                             const Eigen::Vector3d& reference_position, const Eigen::Vector3d& euler,
-                             const Eigen::Vector3d& euler_reference) {
-  if (t < window_start_) return;
+void MetricsAccumulator::add_in_window(const Eigen::Vector3d& position,
+                                       const Eigen::Vector3d& reference_position,
+                                       const Eigen::Vector3d& euler,
+                                       const Eigen::Vector3d& euler_reference) {
   ++samples_;
   std::array<double, 6> e;
   for (int i = 0; i < 3; ++i) {
     e[static_cast<std::size_t>(i)] = reference_position(i) - position(i);
     double a = euler_reference(i) - euler(i);
-    if (i == 2) a = std::remainder(a, 2.0 * M_PI);  // yaw error in [-180, 180] deg
+    if (i == 2) a = wrap_angle(a);  // yaw error in (-180, 180] deg
     e[static_cast<std::size_t>(3 + i)] = a * kDeg;
   }
   for (std::size_t i = 0; i < 6; ++i) {
@@ -36,15 +37,19 @@ void MetricsAccumulator::add(double t, const Eigen::Vector3d& position,
     max_[i] = std::max(max_[i], std::abs(e[i]));
   }
   if (xy_area_) {
-    const double x = position.x(), y = position.y();
-    const double n = static_cast<double>(samples_);
-    const double dx = x - mean_x_, dy = y - mean_y_;
-    mean_x_ += dx / n;
-    mean_y_ += dy / n;
-    m2_xx_ += dx * (x - mean_x_);
-    m2_yy_ += dy * (y - mean_y_);
-    c_xy_ += dx * (y - mean_y_);
-    hull_.add(x, y);
+    // Sums of the offsets from the window's first point: no division per sample, and no
+    // cancellation wherever the hover point is.
+    if (samples_ == 1) {
+      origin_x_ = position.x();
+      origin_y_ = position.y();
+    }
+    const double x = position.x() - origin_x_, y = position.y() - origin_y_;
+    sum_x_ += x;
+    sum_y_ += y;
+    sum_xx_ += x * x;
+    sum_yy_ += y * y;
+    sum_xy_ += x * y;
+    hull_.add(position.x(), position.y());
   }
 }
 
@@ -66,8 +71,10 @@ RunMetrics MetricsAccumulator::result() const {
   m.xy_hull_area = hull_.area();
   m.xy_ellipse_area = 0.0;
   if (samples_ >= 2) {
-    const double n1 = static_cast<double>(samples_ - 1);
-    const double sxx = m2_xx_ / n1, syy = m2_yy_ / n1, sxy = c_xy_ / n1;
+    const double n = static_cast<double>(samples_), n1 = n - 1.0;
+    const double sxx = (sum_xx_ - sum_x_ * sum_x_ / n) / n1;
+    const double syy = (sum_yy_ - sum_y_ * sum_y_ / n) / n1;
+    const double sxy = (sum_xy_ - sum_x_ * sum_y_ / n) / n1;
     m.xy_ellipse_area = M_PI * kChi2Two95 * std::sqrt(std::max(0.0, sxx * syy - sxy * sxy));
   }
   return m;

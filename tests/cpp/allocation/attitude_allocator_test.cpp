@@ -18,29 +18,56 @@
 #include "quadrobust/control/attitude_allocator.hpp"
 #include "quadrobust/model/rotations.hpp"
 
-// ---- heap-allocation counter: malloc interposed for the whole test executable ----
+// ---- heap-allocation counter: every malloc of the test executable is counted ----
 // (operator new and NLopt's C code both end in malloc). Counts only while enabled.
-// glibc only (it exports __libc_malloc); elsewhere the allocation test is skipped.
+// Under AddressSanitizer (QUADROBUST_SANITIZE=address) the sanitizer owns malloc: a
+// second definition of malloc crashes its start-up, so the count goes through the
+// sanitizer allocator's own hook instead. Otherwise malloc is interposed, which needs glibc (it
+// exports __libc_malloc); elsewhere the allocation test is skipped.
 #include <atomic>
 namespace {
 std::atomic<bool> g_count_allocations{false};
 std::atomic<long> g_allocations{0};
+void count_allocation() {
+  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+}
 }  // namespace
-#if defined(__GLIBC__)
+// The sanitizers that bring their own allocator: GCC says so with __SANITIZE_*__, Clang
+// with __has_feature.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define QUADROBUST_SANITIZER_OWNS_MALLOC 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define QUADROBUST_SANITIZER_OWNS_MALLOC 1
+#endif
+#endif
+
+#if defined(QUADROBUST_SANITIZER_OWNS_MALLOC)
+#define QUADROBUST_COUNTS_ALLOCATIONS 1
+// Exported by the sanitizer runtimes (compiler-rt's sanitizer/allocator_interface.h, which
+// GCC does not install): called on every allocation and free of the sanitizer's allocator.
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
+                                                         void (*free_hook)(const volatile void*));
+namespace {
+void on_sanitizer_malloc(const volatile void*, std::size_t) { count_allocation(); }
+void on_sanitizer_free(const volatile void*) {}
+const int g_sanitizer_hooks = __sanitizer_install_malloc_and_free_hooks(on_sanitizer_malloc, on_sanitizer_free);
+}  // namespace
+#elif defined(__GLIBC__)
 #define QUADROBUST_COUNTS_ALLOCATIONS 1
 extern "C" void* __libc_malloc(std::size_t);
 extern "C" void* __libc_calloc(std::size_t, std::size_t);
 extern "C" void* __libc_realloc(void*, std::size_t);
 extern "C" void* malloc(std::size_t size) {
-  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  count_allocation();
   return __libc_malloc(size);
 }
 extern "C" void* calloc(std::size_t n, std::size_t size) {
-  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  count_allocation();
   return __libc_calloc(n, size);
 }
 extern "C" void* realloc(void* p, std::size_t size) {
-  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  count_allocation();
   return __libc_realloc(p, size);
 }
 #endif
@@ -125,7 +152,7 @@ TEST(AttitudeAllocatorParams, EveryFieldIsChecked) {
   EXPECT_INVALID(with([](auto& p) { p.min_vertical_acceleration = 9.8; }).validate(), "min_vertical_acceleration (9.8) must be < gravity");
   EXPECT_INVALID(with([](auto& p) { p.max_iterations = 0; }).validate(), "AttitudeAllocatorParams.max_iterations (0) must be >= 1");
   EXPECT_INVALID(with([](auto& p) { p.tolerance = 0.0; }).validate(), "AttitudeAllocatorParams.tolerance (0)");
-  // Equal bounds (a fixed variable) and zero rate limits are allowed.
+  // Equal bounds (a fixed variable) and a zero rate limit are allowed for psi.
   EXPECT_NO_THROW(with([](auto& p) { p.lower(2) = p.upper(2) = 0.1; }).validate());
   EXPECT_NO_THROW(with([](auto& p) { p.rate_limit(2) = 0.0; }).validate());
   // The constructor validates, and checks dt.
@@ -565,7 +592,10 @@ TEST(AttitudeAllocator, CopiesAreIndependentAndOwnTheirOptimiser) {
 
 TEST(AttitudeAllocator, FastAndAnalyticalPathsAllocateNothing) {
 #if !defined(QUADROBUST_COUNTS_ALLOCATIONS)
-  GTEST_SKIP() << "malloc interposition needs glibc";
+  GTEST_SKIP() << "counting mallocs needs glibc (interposition) or a sanitizer runtime (its allocator hook)";
+#endif
+#if defined(QUADROBUST_SANITIZER_OWNS_MALLOC)
+  ASSERT_NE(g_sanitizer_hooks, 0) << "the sanitizer runtime refused the allocation hook";
 #endif
   for (AllocationMethod m : kMethods) {
     AttitudeAllocator a(params_for(m), 0.001);
@@ -587,6 +617,33 @@ TEST(AttitudeAllocator, FastAndAnalyticalPathsAllocateNothing) {
       EXPECT_EQ(count, 0) << name(m);
     }
   }
+}
+
+TEST(AttitudeAllocatorParams, TiltAndThrustMustBeFreeAndHoverInsideTheBox) {
+  auto with = [](auto change) {
+    AttitudeAllocatorParams p;
+    change(p);
+    return p;
+  };
+  // phi, theta and U1 are how the position loop acts: none may be frozen ...
+  EXPECT_INVALID(with([](auto& p) { p.rate_limit(0) = 0.0; }).validate(),
+                 "AttitudeAllocatorParams.rate_limit[0] (0) must be > 0: with 0 phi can never leave");
+  EXPECT_INVALID(with([](auto& p) { p.rate_limit(3) = 0.0; }).validate(), "AttitudeAllocatorParams.rate_limit[3] (0)");
+  EXPECT_INVALID(with([](auto& p) { p.lower(1) = p.upper(1) = 0.0; }).validate(),
+                 "AttitudeAllocatorParams.lower[1] (0) must be < upper[1] (0): theta must be free");
+  // ... and the start z = [0, 0, psi, m g] must lie in the box (reset() refused it mid-run).
+  EXPECT_INVALID(with([](auto& p) { p.lower(0) = 0.1; }).validate(), "AttitudeAllocatorParams.lower[0] (0.1) must be <= 0");
+  EXPECT_INVALID(with([](auto& p) { p.upper(1) = -0.1; p.lower(1) = -0.5; }).validate(),
+                 "AttitudeAllocatorParams.upper[1] (-0.1) must be >= 0");
+  EXPECT_INVALID(with([](auto& p) { p.upper(3) = 10.0; }).validate(),
+                 "AttitudeAllocatorParams.upper[3] (10) must be > nominal_mass gravity (11.27 N)");
+  EXPECT_INVALID(with([](auto& p) { p.lower(3) = 12.0; }).validate(), "AttitudeAllocatorParams.lower[3] (12) must be < nominal_mass gravity");
+  // Iterations and tolerance that make one control step unbounded or never converge.
+  EXPECT_NO_THROW(with([](auto& p) { p.max_iterations = AttitudeAllocatorParams::kMaxIterations; }).validate());
+  EXPECT_INVALID(with([](auto& p) { p.max_iterations = 2147483647; }).validate(),
+                 "AttitudeAllocatorParams.max_iterations (2147483647) must be within [1, 10000]");
+  EXPECT_NO_THROW(with([](auto& p) { p.tolerance = 1e-14; }).validate());
+  EXPECT_INVALID(with([](auto& p) { p.tolerance = 1e-300; }).validate(), "AttitudeAllocatorParams.tolerance (1e-300) must be >= 1e-14");
 }
 
 }  // namespace

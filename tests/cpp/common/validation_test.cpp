@@ -45,5 +45,20 @@ TEST(Validation, FormatValueRoundTrips) {
   EXPECT_EQ(format_value(0.1), "0.1");
 }
 
+TEST(Validation, PositiveStdNeedsANormalFiniteSquare) {
+  // The range is exactly the one whose squares are normal and finite.
+  for (double ok : {1.5e-154, 1e-100, 0.01, 1e100, 1.3e154}) {
+    EXPECT_EQ(message_of([&] { require_positive_std("P", "s", ok); }), "(no exception)") << ok;
+    EXPECT_TRUE(std::isnormal(ok * ok)) << ok;
+  }
+  for (double bad : {0.0, -1.0, 1e-160, 1e-300, 1.4e154, 1e300, std::nan(""), HUGE_VAL}) {
+    EXPECT_NE(message_of([&] { require_positive_std("P", "s", bad); }).find("P.s ("), std::string::npos) << bad;
+    if (bad > 0.0 && std::isfinite(bad)) EXPECT_FALSE(std::isnormal(bad * bad)) << bad;
+  }
+  EXPECT_EQ(message_of([] { require_positive_std("P", "s", 1e-300); }),
+            "P.s (1e-300) must be finite and > 0 with a representable variance (value^2 normal: "
+            "1.5e-154 <= value <= 1.3e154)");
+}
+
 }  // namespace
 }  // namespace quadrobust

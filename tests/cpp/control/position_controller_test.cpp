@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
+#include <tuple>
 #include <vector>
 
 #include "expect_invalid.hpp"
@@ -414,6 +416,65 @@ TEST(PositionController, ConstructorValidatesParamsAndDt) {
   for (double bad : {0.0, -0.001, kNaN}) EXPECT_INVALID(PositionController(p, bad), "PositionController.dt");
   p.kp(0) = -1.0;
   EXPECT_INVALID(PositionController(p, 0.001), "PositionControllerParams.kp[0]");
+}
+
+TEST(PositionControllerParams, YawReferenceIsAHeadingWithinPi) {
+  PositionControllerParams p;
+  p.yaw_reference = -kPi;
+  EXPECT_NO_THROW(p.validate());
+  p.yaw_reference = 32.457;  // a fuzzed value: the allocator's [-pi, pi] box refused it only mid-run
+  EXPECT_INVALID(p.validate(), "PositionControllerParams.yaw_reference (32.457) must be finite and within [-3.14159");
+}
+
+// The sampled-loop rule's model is the loop itself: the controller on the point mass
+// (no saturation) follows x_{k+1} = A x_k of position_controller.hpp to rounding.
+TEST(PositionController, SampledLoopModelIsTheControllerOnThePointMass) {
+  for (const auto& [kp, kd, ki, dt] : {std::tuple{8.0, 5.0, 4.0, 0.01}, std::tuple{300.0, 150.0, 1000.0, 0.01},
+                                       std::tuple{1.0, 1900.0, 0.0, 0.001}}) {
+    PositionControllerParams p;
+    p.kp.setConstant(kp);
+    p.kd.setConstant(kd);
+    p.ki.setConstant(ki);
+    PositionController c(p, dt);
+    const double h = 0.5 * dt * dt;
+    Eigen::Matrix3d a;
+    a << 1.0 - kp * h, dt - kd * h, ki * h, -kp * dt, 1.0 - kd * dt, ki * dt, -dt, 0.0, 1.0;
+    Eigen::Vector3d model(1e-3, 0.0, 0.0);  // [x, v, int e]
+    PointMass body;
+    body.x.x() = 1e-3;
+    double worst = 0.0;
+    for (int k = 0; k < 300; ++k) {
+      const auto out = c.update(PositionReference{}, body.x, body.v, Eigen::Vector3d::Zero());
+      ASSERT_FALSE(out.saturated);
+      body.step(out.mu_applied, dt);
+      model = a * model;
+      worst = std::max(worst, std::abs(body.x.x() - model(0)));
+    }
+    EXPECT_LT(worst, 1e-15) << kp << " " << kd << " " << ki;
+  }
+}
+
+TEST(PositionControllerParams, SampledLoopMustBeStableAtDt) {
+  // The defaults and the presets' gains are far inside.
+  EXPECT_LT(position_loop_spectral_radius(8.0, 5.0, 4.0, 1e-3), 1.0);
+  EXPECT_LT(position_loop_spectral_radius(12.0, 6.0, 8.0, 1e-2), 1.0);
+  // The velocity loop alone: v_{k+1} = (1 - kd dt) v_k crosses -1 at kd dt = 2.
+  EXPECT_LT(position_loop_spectral_radius(1.0, 1990.0, 0.0, 1e-3), 1.0);
+  EXPECT_GT(position_loop_spectral_radius(1.0, 2010.0, 0.0, 1e-3), 1.0);
+  PositionControllerParams p;
+  p.kd.setConstant(2010.0);
+  EXPECT_NO_THROW(p.validate());  // without dt the continuous rules hold
+  EXPECT_INVALID(p.validate_sampling(1e-3), "PositionControllerParams.kd[0] (2010) must give a stable sampled loop at dt = 0.001 s");
+  EXPECT_NO_THROW(p.validate_sampling(1e-4));
+  // 1e12 gains (Routh-stable in continuous time) blew up at the first step.
+  p = {};
+  p.kp(1) = 1e12;
+  EXPECT_INVALID(PositionController(p, 1e-3), "PositionControllerParams.kp[1] (1e+12) must give a stable sampled loop");
+  EXPECT_INVALID(PositionController(p, 1e-3), "pole at |z| =");
+  p = {};
+  p.kd(2) = 1e12;
+  p.ki(2) = 1e11;
+  EXPECT_INVALID(PositionController(p, 1e-3), "PositionControllerParams.kd[2] (1e+12)");
 }
 
 }  // namespace

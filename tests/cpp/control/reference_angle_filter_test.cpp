@@ -204,5 +204,21 @@ TEST(ReferenceAngleFilter, BadParamsAndDt) {
   EXPECT_INVALID(ReferenceAngleFilter({-5.0, 1.0}, 0.001), "ReferenceAngleFilterParams.natural_frequency (-5)");
 }
 
+TEST(ReferenceAngleFilter, FastestPoleMustStayBelowNyquist) {
+  const double dt = 1e-3;
+  EXPECT_DOUBLE_EQ((ReferenceAngleFilterParams{50.0, 1.0}.fastest_pole()), 50.0);
+  EXPECT_DOUBLE_EQ((ReferenceAngleFilterParams{50.0, 0.3}.fastest_pole()), 50.0);
+  EXPECT_NEAR((ReferenceAngleFilterParams{20.0, 5.0}.fastest_pole()), 20.0 * (5.0 + std::sqrt(24.0)), 1e-12);
+  EXPECT_NO_THROW(ReferenceAngleFilter({3000.0, 1.0}, dt));  // 3000 < pi / dt = 3141.6
+  EXPECT_INVALID(ReferenceAngleFilter({3200.0, 1.0}, dt),
+                 "ReferenceAngleFilterParams.natural_frequency (3200) must keep the fastest pole");
+  // wn = 1e300 used to give Phi = NaN (inf * 0) and fly NaN references.
+  EXPECT_INVALID(ReferenceAngleFilter({1e300, 1.0}, dt), "ReferenceAngleFilterParams.natural_frequency (1e+300)");
+  // A huge damping puts the fast pole near 2 zeta wn.
+  EXPECT_INVALID(ReferenceAngleFilter({50.0, 1e6}, dt), "ReferenceAngleFilterParams.damping (1000000)");
+  EXPECT_NO_THROW((ReferenceAngleFilterParams{1e300, 1.0}.validate()));  // no dt, no rule
+  EXPECT_INVALID((ReferenceAngleFilterParams{3200.0, 1.0}.validate_sampling(dt)), "Nyquist frequency pi/dt");
+}
+
 }  // namespace
 }  // namespace quadrobust

@@ -389,5 +389,49 @@ TEST(SlidingModeAttitudeController, ConstructorValidatesParamsAndDt) {
   EXPECT_INVALID(SlidingModeAttitudeController(p, 0.001), "SlidingModeParams.eta[0] (2)");
 }
 
+TEST(SlidingModeParams, SampledLoopRulesNameTheDominantGain) {
+  const double dt = 1e-3;
+  SlidingModeParams p;
+  EXPECT_NO_THROW(p.validate_sampling(dt));  // c = 30 + 5/0.05 + 1.2 * 25 = 160: c dt = 0.16
+  // The rate gain c = k_d + k_switch / boundary_layer + eta upsilon must stay below 2 / dt.
+  p.k_d(1) = 1e12;
+  EXPECT_NO_THROW(p.validate());
+  EXPECT_INVALID(p.validate_sampling(dt), "SlidingModeParams.k_d[1] (1e+12) must keep the rate gain c");
+  EXPECT_INVALID(SlidingModeAttitudeController(p, dt), "below 2 / dt = 2000");
+  p = {};
+  p.boundary_layer = 1e-300;  // positive, so K / phi = 5e300
+  EXPECT_INVALID(SlidingModeAttitudeController(p, dt), "SlidingModeParams.boundary_layer (1e-300) must be 0 or large enough");
+  p.boundary_layer = 0.0;  // pure sgn: the switching term has no linear gain
+  EXPECT_NO_THROW(SlidingModeAttitudeController(p, dt));
+  p = {};
+  p.upsilon(2) = 2.5e5;  // a fuzzed value that diverged: eta upsilon = 3e5
+  EXPECT_INVALID(SlidingModeAttitudeController(p, dt), "SlidingModeParams.upsilon[2] (250000)");
+  p = {};
+  p.alpha(0) = 1.1e6;  // sqrt(alpha) dt = 1.05
+  EXPECT_INVALID(p.validate_sampling(dt), "SlidingModeParams.alpha[0] (1100000) must be < 1 / dt^2 = 1000000");
+  EXPECT_NO_THROW(p.validate_sampling(dt / 2));
+  EXPECT_INVALID(p.validate_sampling(0.0), "SlidingModeAttitudeController.dt (0)");
+}
+
+TEST(SlidingMode, LoopJustInsideTheRateGainBoundStillConverges) {
+  // c dt = 1.8 (k_d = 1800 - 100 - 30): the held loop's fast mode sits at 1 - c dt = -0.8,
+  // an alternating but decaying error; the bound is not stricter than it has to be.
+  const double dt = 1e-3;
+  SlidingModeParams p;
+  p.k_d.setConstant(1800.0 - 100.0 - 30.0);
+  SlidingModeAttitudeController c(p, dt);
+  AttitudePlant plant;
+  plant.angle(0) = 0.02;
+  AttitudeReference ref;
+  double late = 0.0;
+  for (int k = 0; k < 3000; ++k) {
+    const double t = k * dt;
+    const auto out = c.update(ref, plant.angle, plant.rate, Eigen::Vector3d::Zero());
+    plant.step(out.torque, t, dt);
+    if (t >= 2.0) late = std::max(late, std::abs(plant.angle(0)));
+  }
+  EXPECT_LT(late, 1e-3);
+}
+
 }  // namespace
 }  // namespace quadrobust

@@ -320,5 +320,27 @@ TEST(DrydenTurbulence, CalmAirHasNoGusts) {
   EXPECT_EQ(d.generate(100).cwiseAbs().maxCoeff(), 0.0);
 }
 
+TEST(DrydenParams, AirSpeedsMustStayBelowTheSpeedOfSound) {
+  // Severe turbulence (45 kn) and far stronger winds are accepted ...
+  DrydenParams p = DrydenParams::severe();
+  EXPECT_NO_THROW(p.validate());
+  p.wind_speed_at_20ft = 300.0;
+  EXPECT_NO_THROW(p.validate());
+  // ... supersonic ones are not: neither the spectra nor the plant's drag apply there.
+  const std::vector<std::pair<std::string, double DrydenParams::*>> speeds = {
+      {"wind_speed_at_20ft", &DrydenParams::wind_speed_at_20ft},
+      {"airspeed", &DrydenParams::airspeed},
+      {"min_advection_speed", &DrydenParams::min_advection_speed}};
+  for (const auto& [name, member] : speeds) {
+    DrydenParams q;
+    q.*member = 1e300;  // min_advection_speed = 1e300 used to fly NaN gusts
+    EXPECT_INVALID(q.validate(), "DrydenParams." + name + " (1e+300) must be < the speed of sound");
+    q.*member = DrydenParams::kSpeedOfSound;
+    EXPECT_INVALID(q.validate(), "DrydenParams." + name + " (340.29)");
+    q.*member = 0.99 * DrydenParams::kSpeedOfSound;
+    EXPECT_NO_THROW(q.validate()) << name;
+  }
+}
+
 }  // namespace
 }  // namespace quadrobust

@@ -46,5 +46,21 @@ TEST(PeriodicSampler, RejectsNonPositiveSpacing) {
   EXPECT_INVALID(PeriodicSampler(d, 0.0), "PeriodicSampler.spacing");
 }
 
+TEST(PeriodicSampler, RejectsHarmonicsAboveTheGridNyquistFrequency) {
+  // Eq 8.2's top harmonic is 5 * 2 pi 15 = 471 rad/s; on the 1 kHz loop's RK4 stage grid
+  // (spacing 0.5 ms, Nyquist 6283 rad/s) it is resolved, on a 10 ms loop (spacing 5 ms,
+  // Nyquist 628 rad/s) still, on a 20 ms loop (Nyquist 314 rad/s) it would be aliased.
+  const PeriodicDisturbance d = PeriodicDisturbance::thesis();
+  EXPECT_NO_THROW(PeriodicSampler(d, 0.5e-3));
+  EXPECT_NO_THROW(d.validate_sampling(5e-3));
+  EXPECT_INVALID(d.validate_sampling(10e-3), "PeriodicDisturbance.series[1].fundamental (94.24777960769379)");
+  EXPECT_INVALID(PeriodicSampler(d, 10e-3), "below the Nyquist frequency pi / spacing");
+  // A fundamental of 1e300 rad/s is finite and positive, but samples nothing but aliases.
+  const PeriodicDisturbance fast({HarmonicSeries::sine(1.0, 1e300)}, PeriodicDisturbance::GainMatrix::Ones(6, 1));
+  EXPECT_INVALID(PeriodicSampler(fast, 0.5e-3), "PeriodicDisturbance.series[0].fundamental (1e+300)");
+  // A series without harmonics and the constant disturbance sample at any spacing.
+  EXPECT_NO_THROW(PeriodicSampler(PeriodicDisturbance::constant(Vector6d::Ones()), 1.0));
+}
+
 }  // namespace
 }  // namespace quadrobust

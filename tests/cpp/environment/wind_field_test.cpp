@@ -93,5 +93,15 @@ TEST(WindField, BadInputsThrowNamingTheField) {
   EXPECT_INVALID(ok.generate(-1), "WindField.generate.n (-1)");
 }
 
+TEST(WindField, MeanWindMustStayBelowTheSpeedOfSound) {
+  WindParams p;
+  p.mean_velocity = Eigen::Vector3d(200.0, 200.0, 0.0);  // 283 m/s: a violent but subsonic wind
+  EXPECT_NO_THROW(p.validate());
+  p.mean_velocity = Eigen::Vector3d(77166.6, 0.0, 0.0);  // a fuzzed value that flew (and diverged)
+  EXPECT_INVALID(p.validate(), "WindParams.|mean_velocity| (77166.6) must be < the speed of sound");
+  p.mean_velocity = Eigen::Vector3d(0.0, -250.0, -250.0);  // 354 m/s, no single axis beyond
+  EXPECT_INVALID(WindField(p, 0.01, 1), "WindParams.|mean_velocity| (353.5");
+}
+
 }  // namespace
 }  // namespace quadrobust

@@ -9,6 +9,9 @@
 #include <cmath>
 #include <iostream>
 #include <limits>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "expect_invalid.hpp"
 #include "quadrobust/estimation/attitude_ekf.hpp"
@@ -443,6 +446,40 @@ TEST(AttitudeEkf, MagnetometerOffMeansNoHeadingUpdates) {
   EXPECT_FALSE(ekf.update_magnetometer(Eigen::Vector3d(0.25, 0, -0.43)));
   EXPECT_EQ(ekf.euler().z(), 0.0);
   EXPECT_EQ(ekf.mag_updates_used() + ekf.mag_updates_rejected(), 0u);
+}
+
+TEST(AttitudeEkfParams, NoiseAndInitialStdsNeedARepresentableVariance) {
+  const std::vector<std::pair<std::string, double AttitudeEkfParams::*>> stds = {
+      {"gyro_noise_density", &AttitudeEkfParams::gyro_noise_density},
+      {"gyro_bias_random_walk", &AttitudeEkfParams::gyro_bias_random_walk},
+      {"accel_noise_std", &AttitudeEkfParams::accel_noise_std},
+      {"yaw_noise_std", &AttitudeEkfParams::yaw_noise_std},
+      {"initial_angle_std", &AttitudeEkfParams::initial_angle_std},
+      {"initial_bias_std", &AttitudeEkfParams::initial_bias_std}};
+  for (const auto& [name, member] : stds) {
+    AttitudeEkfParams p;
+    p.*member = 1e-300;  // positive, but its square is exactly 0: that noise would vanish
+    EXPECT_INVALID(p.validate(), "AttitudeEkfParams." + name + " (1e-300) must be finite and > 0 with a representable variance");
+    p.*member = 1e300;  // its square overflows to inf
+    EXPECT_INVALID(p.validate(), "AttitudeEkfParams." + name + " (1e+300)");
+    p.*member = 1e-150;  // tiny but representable: a researcher's "almost noise-free"
+    EXPECT_NO_THROW(p.validate()) << name;
+  }
+}
+
+TEST(AttitudeEkf, InflateGateWhoseVarianceOverflowsSkipsTheSample) {
+  // A gate of 1e-300 g scales the variance by (deviation / 1e-300 g)^2 = inf; the update
+  // with R = inf used to give 0 * inf = NaN in the covariance. It carries no information:
+  // the sample is skipped.
+  AttitudeEkfParams params;
+  params.accel_gate_mode = AccelGateMode::inflate;
+  params.accel_gate = 1e-300;
+  AttitudeEkf ekf(params);
+  EXPECT_FALSE(ekf.update_accelerometer(Eigen::Vector3d(0.0, 3.0, 9.8 * 1.5)));
+  EXPECT_EQ(ekf.accel_updates_skipped(), 1u);
+  EXPECT_EQ(ekf.accel_updates_downweighted(), 0u);
+  EXPECT_TRUE(ekf.euler().allFinite());
+  EXPECT_TRUE(ekf.covariance().allFinite());
 }
 
 }  // namespace

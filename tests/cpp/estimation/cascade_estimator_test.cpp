@@ -194,5 +194,18 @@ TEST(CascadeEstimator, ResetStartsFromTheGivenState) {
   EXPECT_DOUBLE_EQ(est.ekf_covariance_diagonal()(0), a2);
 }
 
+TEST(CascadeEstimatorParams, SamplingRulesAreTheConstructorsAndNameTheField) {
+  CascadeEstimatorParams p;
+  EXPECT_NO_THROW(p.validate_sampling(1e-3));
+  p.observer_bandwidth = 2000.0;
+  EXPECT_NO_THROW(p.validate());  // no dt: nothing to say
+  EXPECT_INVALID(p.validate_sampling(1e-3), "CascadeEstimatorParams.observer_bandwidth (2000) must satisfy observer_bandwidth * dt < 1");
+  EXPECT_INVALID(CascadeEstimator(p, 1e-3), "CascadeEstimatorParams.observer_bandwidth (2000)");
+  p = CascadeEstimatorParams{};
+  p.acceleration_aiding_bandwidth = 400.0;
+  EXPECT_INVALID(p.validate_sampling(1e-3), "CascadeEstimatorParams.acceleration_aiding_bandwidth (400)");
+  EXPECT_INVALID(p.validate_sampling(0.0), "CascadeEstimator.dt (0)");
+}
+
 }  // namespace
 }  // namespace quadrobust

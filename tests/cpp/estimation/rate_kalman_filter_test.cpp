@@ -7,6 +7,9 @@
 #include <complex>
 #include <iostream>
 #include <limits>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "expect_invalid.hpp"
 #include "quadrobust/estimation/rate_kalman_filter.hpp"
@@ -132,6 +135,22 @@ TEST(RateKalmanFilter, AngularAccelerationBeatsDifferentiatingTheGyro) {
   EXPECT_LT(kf_rms, 0.5 * diff_rms);
   // The KF's error is what its bandwidth implies, not more.
   EXPECT_LT(kf_rms, 1.3 * predicted);
+}
+
+TEST(RateKalmanFilterParams, StdsNeedARepresentableVariance) {
+  const std::vector<std::pair<std::string, double RateKalmanFilterParams::*>> stds = {
+      {"jerk_noise_density", &RateKalmanFilterParams::jerk_noise_density},
+      {"measurement_noise_std", &RateKalmanFilterParams::measurement_noise_std},
+      {"initial_rate_std", &RateKalmanFilterParams::initial_rate_std},
+      {"initial_acceleration_std", &RateKalmanFilterParams::initial_acceleration_std}};
+  for (const auto& [name, member] : stds) {
+    RateKalmanFilterParams p;
+    p.*member = 3.9e-259;  // a fuzzed jerk density that flew with the rate estimate frozen
+    EXPECT_INVALID(p.validate(), "RateKalmanFilterParams." + name + " (3.9e-259) must be finite and > 0 with a representable variance");
+    EXPECT_INVALID(RateKalmanFilter(p, 1e-3), "RateKalmanFilterParams." + name);
+    p.*member = 2e154;
+    EXPECT_INVALID(p.validate(), "RateKalmanFilterParams." + name + " (2e+154)");
+  }
 }
 
 }  // namespace

@@ -101,6 +101,12 @@ TEST(QFilterDesign, SensitivitiesAreDirectEvaluations) {
 TEST(QFilterDesign, Validation) {
   QFilterParams p;
   EXPECT_INVALID(design_summary(p, -1), "design_summary.n_harmonics (-1)");
+  // Bounded like QFilterParams.n_bandpass (2^31 - 1 harmonics used to exhaust memory).
+  EXPECT_NO_THROW(design_summary(p, QFilterParams::kMaxBands));
+  EXPECT_INVALID(design_summary(p, 2147483647), "design_summary.n_harmonics (2147483647) must be within [0, 1000]");
+  QFilterParams far = p;
+  far.fundamental = 1e306;  // 1e2 x 10 harmonics of it overflows
+  EXPECT_INVALID(design_summary(far), "design_summary.frequency range (inf)");
   EXPECT_INVALID(design_summary(p, 3, -1.0), "design_summary.low_frequency (-1)");
   p.bandwidth = -1.0;
   EXPECT_INVALID(design_summary(p), "QFilterParams.bandwidth (-1)");

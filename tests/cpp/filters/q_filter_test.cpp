@@ -418,6 +418,81 @@ TEST(QFilterParamsValidation, SamplingRules) {
   EXPECT_INVALID(QFilter(thesis(-1, 20.0), 0.0), "n_bandpass");
 }
 
+// The integer bounds of q_filter.hpp: at the bound the realisation still meets the
+// accuracy criterion above (with margin in the part that grows with the order), one
+// beyond is rejected naming the field, and absurd values are rejected at once (an
+// order of 2^31 - 1 used to hang the constructor; orders >= 60 flew garbage).
+double worst_error(const QFilter& q, double omega_min, double omega_max) {
+  double worst = 0.0;
+  for (int i = 0; i < 600; ++i) {
+    const double w = omega_min * std::pow(omega_max / omega_min, i / 599.0);
+    const double scale =
+        0.01 * std::max(1.0, std::abs(q_filter_response(q.params(), w))) * (q.is_derivative() ? w : 1.0);
+    const double e = std::abs(q.discrete_response(w) - q.response(w)) / scale;
+    if (!(e <= worst)) worst = e;  // NaN counts as the worst
+  }
+  return worst;  // in percent of the 1 % budget's unit
+}
+
+TEST(QFilterParamsValidation, BinomialOrderBoundKeepsTheRealisationAccurate) {
+  const int k = QFilterParams::kMaxBinomialOrder;
+  for (double dt : {1e-4, 1e-3, 1e-2}) {
+    for (double g_dt : {1e-4, 1e-3, 1e-2}) {
+      const QFilterParams p = binomial(k, g_dt / dt);
+      for (bool derivative : {false, true}) {
+        const QFilter q(p, dt, derivative);
+        const std::string what = "dt " + std::to_string(dt) + " g dt " + std::to_string(g_dt) +
+                                 (derivative ? " sQ" : " Q");
+        EXPECT_LE(worst_error(q, 1e-3, 0.1 * kPi / dt), 1.0) << what;
+        // Below g / 10 the first-order hold is exact to (omega dt)^2 / 12 <= 1e-6: what is
+        // left is the cancellation that grows as 2^k. Measured at most 1.7 % of the budget
+        // here (s Q, g = 100 rad/s at dt = 0.1 ms): 2^6 below the k = 31 where that case fails.
+        EXPECT_LE(worst_error(q, 1e-3, 0.1 * p.cutoff), 0.05) << what;
+      }
+      // A unit step settles to Q(0) = 1 (the step response of 1 - Q is e^{-g t} L_{k-1}(g t),
+      // below 1e-13 by g t = 100) up to the same cancellation, about eps 2^k = 4e-9 at
+      // k = 24 (measured 1.9e-9; it reaches 1e-2 near k = 46, where Q fails the criterion).
+      if (g_dt < 1e-3) continue;
+      QFilter q(p, dt);
+      q.reset(0.0);
+      double y = 0.0;
+      for (int n = 0; n < static_cast<int>(100.0 / g_dt); ++n) y = q.update(1.0);
+      EXPECT_NEAR(y, 1.0, 1e-8) << "dt " << dt << " g dt " << g_dt;
+    }
+  }
+  EXPECT_INVALID(binomial(k + 1).validate(), "QFilterParams.order (25) must be <= 24");
+  EXPECT_INVALID(QFilter(binomial(60), kDt), "QFilterParams.order (60)");
+  EXPECT_INVALID(QFilter(binomial(2147483647), kDt), "QFilterParams.order (2147483647) must be <= 24");
+  // The bound holds for every kind (fields a kind ignores are still checked).
+  QFilterParams t = thesis(5, 20.0);
+  t.order = 100;
+  EXPECT_INVALID(t.validate(), "QFilterParams.order (100)");
+}
+
+TEST(QFilterParamsValidation, BandCountBoundKeepsTheRealisationAccurate) {
+  const int n = QFilterParams::kMaxBands;
+  // The largest bank, below a tenth of Nyquist at 1 kHz (top band at half of it).
+  const double w0 = 0.5 * 0.1 * kPi / kDt / n;
+  for (QFilterKind kind : {QFilterKind::thesis, QFilterKind::notch}) {
+    QFilterParams p = thesis(n, 0.5 * w0, w0);
+    p.kind = kind;
+    p.cutoff = w0;
+    for (bool derivative : {false, true}) {
+      const QFilter q(p, kDt, derivative);
+      EXPECT_LE(worst_error(q, 1e-3, 0.1 * kPi / kDt), 1.0)
+          << to_string(kind) << (derivative ? " sQ" : " Q");
+    }
+    QFilterParams over = p;
+    over.n_bandpass = n + 1;
+    EXPECT_INVALID(over.validate(), "QFilterParams.n_bandpass (1001) must be <= 1000");
+    // A tiny fundamental keeps N w0 below Nyquist, so only the count bound stops this one.
+    over.fundamental = 1e-300;
+    over.bandwidth = 1e-301;
+    over.n_bandpass = 2147483647;
+    EXPECT_INVALID(QFilter(over, kDt), "QFilterParams.n_bandpass (2147483647)");
+  }
+}
+
 TEST(QFilterKindNames, RoundTripAndReject) {
   for (QFilterKind k : {QFilterKind::thesis, QFilterKind::notch, QFilterKind::binomial}) {
     EXPECT_EQ(q_filter_kind_from_string(to_string(k)), k);

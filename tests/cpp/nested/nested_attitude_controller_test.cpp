@@ -697,5 +697,25 @@ TEST(NestedAttitudeController, AnalysisRejectsBadAxisAndFrequency) {
   EXPECT_INVALID(c.dynamic_stiffness(0, 0.0), "NestedAttitudeController.omega (0) must be finite and > 0");
 }
 
+TEST(NestedAttitudeParams, AngleGainMustKeepTheSampledAngleLoopStable) {
+  NestedAttitudeParams p;
+  EXPECT_NO_THROW(p.validate_sampling(1e-3));
+  // The rate limit bounds the command, but not the sampled angle loop
+  // e_{k+1} = (1 - angle_kp dt / (1 + angle_kd)) e_k: angle_kp = 1e12 chattered from the start.
+  p.angle_kp(1) = 1e12;
+  EXPECT_NO_THROW(p.validate());
+  EXPECT_INVALID(p.validate_sampling(1e-3), "NestedAttitudeParams.angle_kp[1] (1e+12) must be < 2 (1 + angle_kd) / dt = 2000");
+  EXPECT_INVALID(NestedAttitudeController(p, 1e-3), "NestedAttitudeParams.angle_kp[1] (1e+12)");
+  p.angle_kp(1) = 2500.0;
+  p.angle_kd(1) = 0.5;  // 2500 < 2 (1.5) / 1e-3 = 3000
+  EXPECT_NO_THROW(p.validate_sampling(1e-4));
+  EXPECT_INVALID(p.validate_sampling(1e-3), "NestedAttitudeController.dt (0.001) must be small enough");  // g_N, with Kd
+  // The constructor's rules are validate_sampling's.
+  NestedAttitudeParams q;
+  q.rate_kp.setConstant(1200.0);
+  EXPECT_INVALID(q.validate_sampling(1e-3), "NestedAttitudeController.dt (0.001) must be small enough");
+  EXPECT_INVALID(NestedAttitudeController(q, 1e-3), "NestedAttitudeController.dt (0.001) must be small enough");
+}
+
 }  // namespace
 }  // namespace quadrobust

@@ -537,5 +537,18 @@ TEST(ImuParamsTest, SamplePeriodMustBePositiveAndFinite) {
   }
 }
 
+TEST(ImuParamsTest, HeadingBiasAndNoiseAreAnglesWithinPi) {
+  ImuParams p;
+  p.yaw_bias = -3.1;
+  p.yaw_noise_std = 3.1;
+  EXPECT_NO_THROW(p.validate());
+  p.yaw_bias = 1e300;  // sin/cos of it are meaningless; a bias beyond pi is a wrapped one
+  EXPECT_INVALID(p.validate(), "ImuParams.yaw_bias (1e+300) must be finite and within [-3.14159");
+  p.yaw_bias = 0.0;
+  p.yaw_noise_std = 4.0;  // beyond pi the (wrapped) compass reading carries no heading
+  EXPECT_INVALID(p.validate(), "ImuParams.yaw_noise_std (4) must be finite and within [0, 3.14159");
+  EXPECT_INVALID(Imu(p, 1e-3), "ImuParams.yaw_noise_std (4)");
+}
+
 }  // namespace
 }  // namespace quadrobust

@@ -28,6 +28,10 @@ void require_in_range(std::string_view owner, std::string_view field, double val
 /// finite and value > bound
 void require_greater(std::string_view owner, std::string_view field, double value,
                      double bound, std::string_view bound_name);
+/// A standard deviation (or density) whose square a filter uses as a variance: finite,
+/// > 0, and value^2 a normal, finite double (1.5e-154 <= value <= 1.3e154). Smaller ones
+/// square to 0 (or a denormal) and make the variance zero, larger ones overflow to inf.
+void require_positive_std(std::string_view owner, std::string_view field, double value);
 
 /// Element-wise checks on fixed-size vectors; the field is reported as field[i].
 template <typename Derived>

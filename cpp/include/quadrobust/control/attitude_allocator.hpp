@@ -147,14 +147,26 @@ enum class AllocationStart {
 };
 
 struct AttitudeAllocatorParams {
+  /// Upper bound of max_iterations: it bounds the work of one control step, since a call
+  /// that cannot meet the tolerance (a command out of reach) runs every iteration; the
+  /// solvers need a few (fast: 2-3 Newton iterations, slsqp: 5-6 evaluations per call on
+  /// the helix, see "Warm start").
+  static constexpr int kMaxIterations = 10000;
+  /// Lower bound of tolerance [rad, N]: below it no step of z = [phi, theta, psi, U1]
+  /// (U1 up to tens of N, eps U1 ~ 1e-14) is resolved, and the step test could never stop.
+  static constexpr double kMinTolerance = 1e-14;
+
   AllocationMethod method = AllocationMethod::slsqp;
   /// Start of slsqp and fast (header comment "Warm start"); analytical ignores it.
   AllocationStart warm_start = AllocationStart::previous_or_closed_form;
-  /// z_min = [phi, theta, psi, U1] [rad, rad, rad, N]: finite; |phi|, |theta| <= pi/2, U1 >= 0.
+  /// z_min = [phi, theta, psi, U1] [rad, rad, rad, N]: finite; -pi/2 <= phi, theta <= 0,
+  /// 0 <= U1 < nominal_mass gravity (hover inside the box).
   Eigen::Vector4d lower{-0.5235987755982988, -0.5235987755982988, -3.141592653589793, 0.0};
-  /// z_max [rad, rad, rad, N]: finite, >= lower; |phi|, |theta| <= pi/2.
+  /// z_max [rad, rad, rad, N]: finite, >= lower (> for phi, theta, U1); 0 <= phi, theta <= pi/2,
+  /// U1 > nominal_mass gravity.
   Eigen::Vector4d upper{0.5235987755982988, 0.5235987755982988, 3.141592653589793, 36.0};
-  /// max |dz/dt| [rad/s, rad/s, rad/s, N/s], finite, >= 0; per call rate_limit * dt (eq 5.7).
+  /// max |dz/dt| [rad/s, rad/s, rad/s, N/s], finite, > 0 (psi: >= 0, 0 = yaw held); per call
+  /// rate_limit * dt (eq 5.7).
   Eigen::Vector4d rate_limit{3.0, 3.0, 1.0, 200.0};
   /// w [m^2/(s^4 rad^2)], finite, >= 0: weight of (psi - psi_ref)^2 (0 = thesis, yaw free).
   double yaw_weight = 50.0;
@@ -162,8 +174,8 @@ struct AttitudeAllocatorParams {
   double min_vertical_acceleration = 2.94;
   double nominal_mass = 1.15;  ///< m_n [kg] (Table 8.1), > 0
   double gravity = 9.8;        ///< g [m/s^2] (Table 8.1), > 0
-  int max_iterations = 100;    ///< Newton iterations (fast) / objective evaluations (slsqp), >= 1
-  double tolerance = 1e-10;    ///< stop when a full step is below this in every component [rad, N], > 0
+  int max_iterations = 100;    ///< Newton iterations (fast) / objective evaluations (slsqp), in [1, kMaxIterations]
+  double tolerance = 1e-10;    ///< stop when a full step is below this in every component [rad, N], >= kMinTolerance
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const;

@@ -66,7 +66,9 @@
 // Ki_Omega dt / 2. A real closed-loop root crosses z = -1 when
 //   g_N = (Kp_Lambda + Ki_Lambda dt / 2) (k + (1 + k)(1 + Kd)(Kp_Omega + Ki_Omega dt / 2) dt / 2) / I_n
 // reaches 1; below it the fast root sits near -g_N. nyquist_loop_gain() computes g_N and the
-// constructor requires g_N < 1 (naming dt). Defaults at 1 kHz: g_N = 0.566 (fast root
+// constructor requires g_N < 1 (naming dt). The angle loop around an ideal rate loop is
+// e_{k+1} = (1 - Kp dt / (1 + Kd)) e_k, which diverges for Kp dt >= 2 (1 + Kd); that is
+// required too (naming angle_kp). Both are NestedAttitudeParams::validate_sampling(dt). Defaults at 1 kHz: g_N = 0.566 (fast root
 // -0.546, gone within a few samples). The continuous analysis above holds for the slow
 // modes. A lagged estimate (the KF of section 6.2.1) changes the bound, at the cost of the
 // stiffness above the filter's bandwidth.
@@ -151,6 +153,9 @@ struct NestedAttitudeParams {
   /// Throws std::invalid_argument naming the first field that is non-finite or out of range
   /// (including the sampled-loop bound k_lambda accel_kp < nominal_inertia).
   void validate() const;
+  /// validate() plus the rules for the control period dt [s] > 0 (header): the Nyquist
+  /// loop gain g_N < 1 on every axis and angle_kp dt < 2 (1 + angle_kd).
+  void validate_sampling(double dt) const;
 };
 
 struct NestedAttitudeOutput {

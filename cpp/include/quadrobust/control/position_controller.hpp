@@ -60,6 +60,15 @@
 //   => kd = 5 1/s, kp = 8 1/s^2, ki = 4 1/s^3 (all axes).
 // Routh: the cubic is Hurwitz iff kp, kd > 0, ki >= 0 and kp kd > ki; validate()
 // rejects gains that violate it.
+// Sampled loop: the same gains at the control period dt must also give a stable
+// discrete loop. validate_sampling(dt) checks the ideal one per axis (double
+// integrator under a zero-order hold, exact measurements, the rectangle-rule integral
+// of the header): x_{k+1} = A x_k with x = [p, v, int e] and
+//   A = [[1 - kp dt^2/2, dt - kd dt^2/2, ki dt^2/2], [-kp dt, 1 - kd dt, ki dt], [-dt, 0, 1]],
+// and rejects gains for which A has an eigenvalue with |z| >= 1 (e.g. kd dt >= 2 with
+// small kp, ki: the velocity loop v_{k+1} = (1 - kd dt) v_k). The real loop adds the
+// attitude loop's lag and the DOB, so passing is necessary, not sufficient; failing
+// means the loop diverges whatever the rest does (a 1e12 gain blew up at the first step).
 // max_thrust = 36 N is 80 % of the 4 b omega_max^2 = 45.1 N the default rotors give
 // (thrust-to-weight about 3.2 for 1.15 kg), leaving headroom for attitude torques.
 
@@ -71,7 +80,7 @@ struct PositionControllerParams {
   Eigen::Vector3d kp{8.0, 8.0, 8.0};  ///< proportional gains [1/s^2], > 0
   Eigen::Vector3d kd{5.0, 5.0, 5.0};  ///< derivative gains [1/s], > 0
   Eigen::Vector3d ki{4.0, 4.0, 4.0};  ///< integral gains [1/s^3], >= 0 and < kp kd (Routh)
-  double yaw_reference = 0.06108652381980153;  ///< psi* [rad] (3.5 deg), finite
+  double yaw_reference = 0.06108652381980153;  ///< psi* [rad] (3.5 deg), in [-pi, pi] (a heading)
   double max_tilt = 0.5235987755982988;        ///< limit of |phi_r|, |theta_r| [rad] (30 deg), in (0, pi/2)
   double min_vertical_acceleration = 2.94;     ///< floor of mu_Z + g [m/s^2] (0.3 g), in (0, gravity)
   double nominal_mass = 1.15;                  ///< m_n [kg] (Table 8.1), > 0
@@ -81,7 +90,14 @@ struct PositionControllerParams {
 
   /// Throws std::invalid_argument naming the first field that is non-finite or out of range.
   void validate() const;
+  /// validate() plus the sampled-loop rule of the header for the control period dt [s] > 0;
+  /// the message names the axis's largest normalised gain (kp dt^2, kd dt or ki dt^3).
+  void validate_sampling(double dt) const;
 };
+
+/// Largest |eigenvalue| of the ideal sampled position loop of one axis (header): >= 1
+/// means that loop diverges. dt [s] > 0; with ki = 0 the unused integral is left out.
+double position_loop_spectral_radius(double kp, double kd, double ki, double dt);
 
 /// Desired trajectory at the current sample (world frame, Z up).
 struct PositionReference {

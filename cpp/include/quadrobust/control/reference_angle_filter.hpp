@@ -29,6 +29,13 @@
 // +-pi swings the long way round. The position controller holds psi_r fixed, so
 // this does not arise there.
 //
+// Sampling rule (validate_sampling(dt), checked by the constructor): the filter's fastest
+// pole, wn (zeta + sqrt(zeta^2 - 1)) (wn when underdamped), must lie below the Nyquist
+// frequency pi/dt. The discretisation is exact at any wn, but a faster filter settles
+// within one sample: the attitude law then gets a reference that jumps like the raw one,
+// with rate and acceleration samples of a transient the loop never sees; and far beyond,
+// cosh(sqrt(q) dt) overflows and Phi becomes inf * 0 = NaN (wn = 1e300 flew NaN).
+//
 // Default wn = 50 rad/s, zeta = 1: an order of magnitude faster than the position
 // loop (2 rad/s) and well below the 500 Hz Nyquist rate of a 1 kHz control loop;
 // critically damped, so the reference angles do not overshoot.
@@ -44,6 +51,10 @@ struct ReferenceAngleFilterParams {
 
   /// Throws std::invalid_argument naming the first field that is non-finite or <= 0.
   void validate() const;
+  /// validate() plus, for the sample period dt [s] > 0, the fastest pole below pi/dt.
+  void validate_sampling(double dt) const;
+  /// wn (zeta + sqrt(zeta^2 - 1)) for zeta >= 1, else wn [rad/s]: the fastest pole's |p|.
+  double fastest_pole() const;
 };
 
 /// Desired attitude for the attitude controller: ZYX Euler angles, their rates and

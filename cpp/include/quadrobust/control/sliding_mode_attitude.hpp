@@ -40,6 +40,20 @@
 // z = int e: a nonlinearly damped oscillator whose damping vanishes at small errors
 // (eta > 1), so e -> 0 asymptotically, not exponentially.
 //
+// Sampled loop (validate_sampling(dt), checked by the constructor). With the law
+// applied to the nominal double integrator and held over dt, the error obeys
+//   e'' = -(K_D + K / phi + eta upsilon |e|^(eta-1)) e' - alpha e - (K_D + K / phi) alpha int e,
+// (inside the boundary layer phi > 0; with phi = 0 the sgn term has no linear gain).
+//  - Rate gain c = K_D + K / phi + eta upsilon |e|^(eta-1), taken at |e| = 1 rad: the
+//    fast mode e'_{k+1} = (1 - c dt) e'_k of the held loop diverges for c dt >= 2
+//    (measured on the linearised loop: spectral radius 1 + 3e-12 at c dt = 1.99, 1.01 at
+//    2.01). A boundary layer of 1e-300 makes K / phi, and so c, astronomically large.
+//  - alpha: linearised at e = 0 the sliding dynamics are the undamped pair +-j sqrt(alpha)
+//    (header above); sampled at dt they grow per step by a factor (measured, upsilon term
+//    off) 1 + 1.4e-7 at the defaults, 1.0009 at sqrt(alpha) dt = 0.1, 1.23 at 1, 2.4 at 3,
+//    which only the |e|^eta damping (zero at e = 0) can hold. sqrt(alpha) dt < 1 is
+//    required: beyond it the mode grows by more than 20 % per sample.
+//
 // Defaults (provisional; the lead chooses scenario gains in one place):
 //   alpha = 100 1/s^2 (oscillation of the sliding dynamics at 10 rad/s, 5x the
 //   position loop), upsilon = 25, eta = 1.2 (effective damping upsilon eta |e|^0.2
@@ -69,6 +83,9 @@ struct SlidingModeParams {
 
   /// Throws std::invalid_argument naming the first field that is non-finite or out of range.
   void validate() const;
+  /// validate() plus the sampled-loop rules of the header for the control period dt [s] > 0:
+  /// (k_d + k_switch / boundary_layer + eta upsilon) dt < 2 and sqrt(alpha) dt < 1 per axis.
+  void validate_sampling(double dt) const;
 };
 
 struct SlidingModeOutput {

@@ -49,11 +49,16 @@ struct DrydenParams {
   static constexpr double kFoot = 0.3048;         ///< [m] per foot
   static constexpr double kMinAltitude = 3.048;   ///< [m] (10 ft), lower validity limit
   static constexpr double kMaxAltitude = 304.8;   ///< [m] (1000 ft), upper validity limit
+  /// [m/s] speed of sound (ISA, sea level). Every air speed of the model (W20, airspeed,
+  /// the advection floor, the mean wind) must stay below it: beyond Mach 1 the air is not
+  /// incompressible, so neither the Dryden spectra nor the linear drag of
+  /// QuadrotorParams describe it.
+  static constexpr double kSpeedOfSound = 340.29;
 
   double altitude = 10.0;                   ///< h [m] above ground, within [3.048, 304.8]
-  double wind_speed_at_20ft = 15.0 * kKnot; ///< W20 [m/s], >= 0; sets the intensity (15 kn = light)
-  double airspeed = 0.0;                    ///< [m/s], >= 0: vehicle speed relative to the mean air
-  double min_advection_speed = 1.0;         ///< [m/s], > 0: floor of the advection speed V
+  double wind_speed_at_20ft = 15.0 * kKnot; ///< W20 [m/s], in [0, kSpeedOfSound); sets the intensity (15 kn = light)
+  double airspeed = 0.0;                    ///< [m/s], in [0, kSpeedOfSound): vehicle speed relative to the mean air
+  double min_advection_speed = 1.0;         ///< [m/s], in (0, kSpeedOfSound): floor of the advection speed V
 
   /// Throws std::invalid_argument naming the first field that is out of range.
   void validate() const;

@@ -97,6 +97,14 @@ class PeriodicDisturbance {
   bool operator==(const PeriodicDisturbance& other) const;
   bool operator!=(const PeriodicDisturbance& other) const { return !(*this == other); }
 
+  /// The rule for sampling D on a grid of the given spacing [s] > 0 (the closed loop's
+  /// RK4 stage times, spacing dt / (2 substeps)): every harmonic j w0 of every series must
+  /// lie below the grid's Nyquist frequency pi / spacing. RK4 integrates D(t) through
+  /// Simpson's rule on that grid; a faster harmonic is aliased onto a slower one (or, far
+  /// above, onto an arbitrary value), so the run would fly a different disturbance than
+  /// the one asked for. Throws std::invalid_argument naming the series and its fundamental.
+  void validate_sampling(double spacing) const;
+
   /// D at the time where series k's fundamental phase w0_k t has sine sin_fundamental[k]
   /// and cosine cos_fundamental[k] (one pair per series, in series() order): evaluate()
   /// without its sincos, for callers that advance the phases themselves (PeriodicSampler).

@@ -17,7 +17,8 @@ class PeriodicSampler {
  public:
   static constexpr long kAnchorInterval = 1024;
 
-  /// spacing [s] > 0. Keeps a reference to `disturbance`, which must outlive the sampler.
+  /// spacing [s] > 0; disturbance.validate_sampling(spacing) must hold. Keeps a reference
+  /// to `disturbance`, which must outlive the sampler.
   PeriodicSampler(const PeriodicDisturbance& disturbance, double spacing);
 
   /// D at the current grid point t_n.

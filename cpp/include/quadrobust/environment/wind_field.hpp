@@ -19,7 +19,8 @@
 namespace quadrobust {
 
 struct WindParams {
-  Eigen::Vector3d mean_velocity = Eigen::Vector3d::Zero();  ///< [m/s] world air velocity, finite
+  /// [m/s] world air velocity, finite, |mean_velocity| below DrydenParams::kSpeedOfSound
+  Eigen::Vector3d mean_velocity = Eigen::Vector3d::Zero();
   bool turbulence_enabled = false;                          ///< add Dryden gusts
   DrydenParams turbulence{};  ///< gust model (validated even when disabled)
 

@@ -110,7 +110,7 @@ namespace quadrobust {
 /// What the accelerometer gate does with a sample whose norm is too far from g.
 enum class AccelGateMode {
   skip,     ///< no update
-  inflate,  ///< update with the noise variance scaled by (deviation / gate)^2
+  inflate,  ///< update with the noise variance scaled by (deviation / gate)^2 (skip if that overflows)
 };
 
 struct AttitudeEkfParams {
@@ -132,7 +132,8 @@ struct AttitudeEkfParams {
   int mag_reference_samples = 10;            ///< samples to learn the references from, >= 1
   double mag_declination = 0.0;              ///< magnetic north from world +X about +Z [rad] (update_magnetometer)
 
-  /// Throws std::invalid_argument naming the first field that is non-finite or out of range.
+  /// Throws std::invalid_argument naming the first field that is non-finite or out of range
+  /// (the noise and initial stds: > 0 with a representable square, 1.5e-154..1.3e154).
   void validate() const;
 };
 

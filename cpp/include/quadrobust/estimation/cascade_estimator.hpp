@@ -83,6 +83,9 @@ struct CascadeEstimatorParams {
   /// Throws std::invalid_argument naming the first bad field (the nested ones with
   /// their own owner, e.g. "AttitudeEkfParams.accel_noise_std (0) must ...").
   void validate() const;
+  /// validate() plus the rules for the sample period dt [s] > 0: w_o dt < 1 and
+  /// 3 w_a dt < 1 (the explicit observer updates stay inside the unit circle).
+  void validate_sampling(double dt) const;
 };
 
 class CascadeEstimator {

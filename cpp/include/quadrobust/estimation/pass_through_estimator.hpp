@@ -23,12 +23,17 @@
 namespace quadrobust {
 
 struct PassThroughEstimatorParams {
-  double attitude_noise_std = 0.002;                          ///< [rad] per sample, >= 0 (0.11 deg)
-  Eigen::Vector3d attitude_bias = Eigen::Vector3d::Zero();    ///< [rad] constant, finite
-  double observer_bandwidth = 30.0;                           ///< w_o [rad/s], > 0
+  double attitude_noise_std = 0.002;                          ///< [rad] per sample, in [0, pi] (0.11 deg)
+  Eigen::Vector3d attitude_bias = Eigen::Vector3d::Zero();    ///< [rad] constant, each in [-pi, pi]
+  double observer_bandwidth = 30.0;                           ///< w_o [rad/s], > 0, w_o dt < 1
   double gravity = 9.8;                                       ///< [m/s^2], > 0 (the nominal model's)
 
+  /// Throws std::invalid_argument naming the first bad field. An angle error beyond pi is
+  /// the same error wrapped (and a noise std beyond pi leaves no attitude information).
   void validate() const;
+  /// validate() plus the rule for the sample period dt [s] > 0: w_o dt < 1, where the
+  /// explicit observer update keeps both poles inside the unit circle with margin.
+  void validate_sampling(double dt) const;
 };
 
 struct StateEstimate {

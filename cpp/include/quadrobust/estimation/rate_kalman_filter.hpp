@@ -46,7 +46,8 @@ struct RateKalmanFilterParams {
   double initial_acceleration_std = 10.0; ///< P0 of alpha [rad/s^2], > 0
   bool steady_state_gain = false;         ///< precomputed stationary gain (fixed T only)
 
-  /// Throws std::invalid_argument naming the first field that is non-finite or out of range.
+  /// Throws std::invalid_argument naming the first field that is non-finite or out of range
+  /// (every std / density: > 0 with a representable square, 1.5e-154..1.3e154).
   void validate() const;
 };
 

@@ -38,6 +38,28 @@
 //   binomial  1 - Q = (s/(s+g))^k   (k = 1: the classical DOB Q = g/(s+g)).
 //     n_bandpass, bandwidth and lower_corner_floor are ignored.
 //
+// Bounds on the integers (QFilterParams::kMaxBinomialOrder, kMaxBands), measured
+// with the accuracy criterion of the tests (|Q_d - Q| <= 1 % of max(1, |Q|) below a
+// tenth of Nyquist, for s Q the same times omega):
+//   order k <= 24. The chain output is Q = sum_m C(k,m) (-1)^(m+1) G^m: alternating
+//     binomial coefficients that cancel to a function of size 1, so rounding leaves an
+//     error of about eps sum_m C(k,m) = eps 2^k (doubling per order). Measured over
+//     g dt = 1e-5 .. 3 (dt = 0.1, 1, 10 ms): Q first fails at k = 46-48 (at k = 60 its
+//     error is 90x the analytic response; a k = 3e4 filter took minutes to build); s Q
+//     (the velocity DOB's filter), whose low-frequency output is a small difference,
+//     fails first, at k = 31-37 for g dt <= 0.01 (g = 10 rad/s at 1 kHz: 0.54 % at
+//     k = 32, 7.7 % at 36); a unit step settles to 1 + 1.9e-9 at k = 24. At k = 24 the
+//     rounding part is at most 1.7 % of the 1 % budget (g dt <= 0.01), 2^6 below the
+//     earliest failure.
+//   n_bandpass N <= 1000 (thesis and notch). Accuracy gives no bound here: each band is
+//     two first-order modes (notch: one pole pair) with residues of size i w0, nothing
+//     cancels, and with the bank below a tenth of Nyquist the realisation stays within
+//     0.26 % (Q) and 0.22 % (s Q) at every N measured up to 10 000. validate_sampling()
+//     keeps N w0 + sigma below Nyquist, but that bounds N only through w0. The bound is
+//     the cost: building is O(N^2) (merging equal thesis corners, the notch residue
+//     products), measured 0.05 s (thesis) and 0.09 s (notch) at N = 1000 and 4.5 s /
+//     7.9 s at N = 10 000, and every update() costs O(N).
+//
 // Realisation. Q is strictly proper with simple poles except for the binomial's
 // k-fold pole, so Q = sum of real modes r/(s-p) + complex-pair modes
 // r/(s-p) + conj(r)/(s-conj(p)) + (binomial) one chain
@@ -93,12 +115,17 @@ QFilterKind q_filter_kind_from_string(std::string_view name);
 /// (our choice; the thesis gives no cut-off), w0 = 15 rad/s (eq 8.1) and
 /// 2 sigma = 20 rad/s (Table 8.5) ready for n_bandpass > 0.
 struct QFilterParams {
+  /// Largest binomial order whose realisation keeps the accuracy of the tests (file comment).
+  static constexpr int kMaxBinomialOrder = 24;
+  /// Largest n_bandpass (file comment: a cost bound; accuracy holds beyond it).
+  static constexpr int kMaxBands = 1000;
+
   QFilterKind kind = QFilterKind::thesis;  ///< thesis | notch | binomial
   double cutoff = 10.0;        ///< g [rad/s] > 0: low-pass cut-off (binomial corner)
   double fundamental = 15.0;   ///< w0 [rad/s] > 0: fundamental of the periodic disturbance
-  int n_bandpass = 0;          ///< N >= 0: band-passes / notches at i w0, i = 1..N (0 = classical DOB)
+  int n_bandpass = 0;          ///< N in [0, kMaxBands]: band-passes / notches at i w0, i = 1..N (0 = classical DOB)
   double bandwidth = 20.0;     ///< 2 sigma [rad/s] > 0: width of each band / notch (used when N > 0)
-  int order = 1;               ///< k >= 1: binomial order (binomial only)
+  int order = 1;               ///< k in [1, kMaxBinomialOrder]: binomial order (binomial only)
   double lower_corner_floor = 0.0;  ///< [rad/s] >= 0: thesis only; 0 = reject bands with i w0 - sigma <= 0
 
   /// sigma = bandwidth / 2 [rad/s].

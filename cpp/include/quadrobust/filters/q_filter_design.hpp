@@ -22,7 +22,8 @@ struct QFilterDesign {
 /// max |Q| is searched on 4000 log-spaced points from 1e-2 min(g, lowest corner)
 /// to 1e2 max(g, highest corner or harmonic), plus every corner and harmonic and
 /// omega = 0, then refined by golden-section search around the best point.
-/// n_harmonics >= 0; low_frequency [rad/s] >= 0, 0 = use 0.1 g.
+/// n_harmonics in [0, QFilterParams::kMaxBands]; low_frequency [rad/s] >= 0, 0 = use 0.1 g.
+/// Throws std::invalid_argument when 1e2 x the highest corner or harmonic overflows.
 QFilterDesign design_summary(const QFilterParams& params, int n_harmonics = 10,
                              double low_frequency = 0.0);
 

@@ -97,7 +97,8 @@ class Quadrotor {
   QuadrotorState hover_state(const Eigen::Vector3d& position, double yaw = 0.0) const;
 
  private:
-  static void check_step(double dt, int substeps);
+  /// dt > 0, substeps >= 1 and QuadrotorParams::validate_integration_step(dt / substeps).
+  void check_step(double dt, int substeps) const;
   Vector6d external_accelerations(const StateVector& x, const EulerTrig& trig,
                                   const PlantInput& input, const Vector6d& extra) const;
 

@@ -35,8 +35,22 @@ struct QuadrotorParams {
   double linear_drag = 0.25;               ///< [N s/m] translational drag on relative air velocity
   double center_of_pressure_height = 0.0;  ///< [m] drag acts this far above the CoM (body z)
 
-  /// Throws std::invalid_argument naming the first field that is non-finite or non-physical.
+  /// RK4 on dx/dt = lambda x is stable for real lambda h >= -2.785 (the real root of
+  /// 1 + z + z^2/2 + z^3/6 + z^4/24 = 1).
+  static constexpr double kRk4StabilityLimit = 2.785293563405282;
+
+  /// Throws std::invalid_argument naming the first field that is non-finite or non-physical:
+  /// signs and zeros per field; rotor_speed_min < rotor_speed_max; 4 b omega_max^2 above
+  /// the weight m g and 4 b omega_min^2 below it (else the vehicle cannot hover); each
+  /// principal moment of inertia at most the sum of the other two (a rigid body's
+  /// triangle inequality: Izz = int (x^2 + y^2) dm <= Ixx + Iyy); 4 rotor_inertia <=
+  /// inertia_zz (the rotors spin about axes parallel to body z and are part of the body).
   void validate() const;
+  /// The rules that need the RK4 step h = dt / substeps [s] > 0: the fastest real modes
+  /// of eq 3.27 must lie in RK4's stability interval, |lambda| h < kRk4StabilityLimit, or
+  /// the integration itself diverges: the motor lag (lambda = -1 / motor_time_constant,
+  /// unless 0 = ideal motors) and the translational drag (lambda = -linear_drag / mass).
+  void validate_integration_step(double h) const;
 
   /// Diagonal inertia as a vector [Ixx, Iyy, Izz].
   Eigen::Vector3d inertia() const { return {inertia_xx, inertia_yy, inertia_zz}; }
@@ -48,8 +62,14 @@ struct QuadrotorParams {
 
 /// Relative parameter error between the flying plant and the nominal model the
 /// controllers use (thesis section 8: 15 % mass uncertainty). Each field scales
-/// the nominal value: true = nominal * scale.
+/// the nominal value: true = nominal * scale, within [kMinScale, kMaxScale]: beyond a
+/// factor of 100 either way the nominal model no longer describes the plant (every
+/// controller gain designed on it is off by that factor) and what flies is another
+/// vehicle, which is better given as nominal itself.
 struct ParameterError {
+  static constexpr double kMinScale = 0.01;
+  static constexpr double kMaxScale = 100.0;
+
   double mass_scale = 1.0;           ///< true mass / nominal mass [-]
   double inertia_scale = 1.0;        ///< true inertia / nominal inertia, all axes [-]
   double thrust_factor_scale = 1.0;  ///< true b / nominal b [-]

@@ -75,8 +75,8 @@ struct ImuParams {
   double mag_noise_density = 4.0e-4;                            ///< [gauss/sqrt(Hz)] white noise, >= 0
   Eigen::Vector3d mag_bias = Eigen::Vector3d::Zero();           ///< [gauss] constant bias, body
   // compass heading psi_mag (eq 6.17)
-  double yaw_noise_std = 0.01;  ///< [rad] per-sample white noise std (about 0.6 deg), >= 0
-  double yaw_bias = 0.0;        ///< [rad] constant heading bias
+  double yaw_noise_std = 0.01;  ///< [rad] per-sample white noise std (about 0.6 deg), in [0, pi]
+  double yaw_bias = 0.0;        ///< [rad] constant heading bias, in [-pi, pi]
   // environment
   double gravity = 9.8;  ///< g [m/s^2], > 0; must equal QuadrotorParams::gravity of the plant
 

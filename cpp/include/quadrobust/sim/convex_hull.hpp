@@ -2,19 +2,20 @@
 // The convex hull of a stream of points in the plane, kept exactly, for the hover
 // "area" metric (sim/metrics.hpp) computed inside the closed loop.
 //
-// Exact but cheap per point: a new point inside the polygon spanned by the current
-// hull's extreme points in eight directions (a sub-polygon of the hull, so such a point
-// cannot change it) is dropped after at most eight cross products; the others wait in a
-// fixed buffer that is merged with the hull by Andrew's monotone chain when it is full
-// and when the area is asked for. The result is the hull of every point added, whatever
-// the order or the buffer size, and the area is summed from its lexicographically
+// Exact but cheap per point. A new point inside the current hull cannot change it and is
+// dropped; the inside test walks the fan of triangles from the hull's first vertex,
+// starting at the triangle the previous point fell in, and a track sampled at 1 kHz
+// rarely leaves its triangle between samples, so the test is a handful of cross products.
+// The other points wait in a buffer that is merged with the hull by Andrew's monotone
+// chain when it is full and when the area is asked for. Dropped points lie inside the
+// hull of the kept ones, so the result is the hull of every point added, whatever the
+// order or the buffer size; the area is summed from the hull's lexicographically
 // smallest vertex, so a batch of points and the same points streamed give the same bits.
 //
 // The hull of a hover track has a few hundred vertices at most; after construction
 // nothing is allocated until the hull outgrows its reserve (it still comes out right,
 // only then a vector grows). Non-finite points are rejected (they have no order).
 
-#include <array>
 #include <cstddef>
 #include <vector>
 
@@ -23,7 +24,7 @@ namespace quadrobust {
 class StreamingConvexHull {
  public:
   /// `buffer` points wait between merges; `hull_reserve` vertices are reserved.
-  explicit StreamingConvexHull(std::size_t buffer = 4096, std::size_t hull_reserve = 4096);
+  explicit StreamingConvexHull(std::size_t buffer = 2048, std::size_t hull_reserve = 4096);
 
   /// Throws std::invalid_argument for a non-finite coordinate.
   void add(double x, double y);
@@ -40,19 +41,21 @@ class StreamingConvexHull {
   };
 
  private:
-  void merge();                      ///< hull := hull(hull + pending); pending emptied
-  void update_filter();              ///< the extreme-point polygon of the current hull
-  bool inside_filter(const Point& p) const;
+  void merge();  ///< hull := hull(hull + pending); pending emptied
+  /// p inside or on the hull (false while the hull has no area).
+  bool inside(const Point& p);
   /// Hull of `points` (sorted and deduplicated in place) into `hull`, counter-clockwise
   /// from the smallest point, collinear points dropped.
   static void monotone_chain(std::vector<Point>& points, std::vector<Point>& hull);
+  /// The same for points already in lexicographic order (duplicates allowed).
+  static void monotone_chain_sorted(std::vector<Point>& points, std::vector<Point>& hull);
 
   std::size_t buffer_;
   std::vector<Point> hull_;
   std::vector<Point> pending_;
-  std::vector<Point> work_;
-  std::array<Point, 8> filter_{};
-  int filter_size_ = 0;
+  std::vector<Point> work_;    ///< the hull's vertices in lexicographic order (merge scratch)
+  std::vector<Point> merged_;  ///< those and the waiting points, merged (merge scratch)
+  std::size_t wedge_ = 1;  ///< fan triangle (hull_[0], hull_[i], hull_[i+1]) of the last test
 };
 
 }  // namespace quadrobust

@@ -24,9 +24,12 @@ class MetricsAccumulator {
   /// Samples at t >= window_start count; `xy_area` turns the hover areas on.
   MetricsAccumulator(double window_start, bool xy_area);
 
-  /// One control step's truth and references (position [m], Euler angles [rad]).
+  /// One control step's truth and references (position [m], Euler angles [rad]); steps
+  /// before the window are passed over here, inline (most of a short run's steps).
   void add(double t, const Eigen::Vector3d& position, const Eigen::Vector3d& reference_position,
-           const Eigen::Vector3d& euler, const Eigen::Vector3d& euler_reference);
+           const Eigen::Vector3d& euler, const Eigen::Vector3d& euler_reference) {
+    if (t >= window_start_) add_in_window(position, reference_position, euler, euler_reference);
+  }
 
   long samples() const { return samples_; }
   double window_start() const { return window_start_; }
@@ -36,14 +39,17 @@ class MetricsAccumulator {
   RunMetrics result() const;
 
  private:
+  void add_in_window(const Eigen::Vector3d& position, const Eigen::Vector3d& reference_position,
+                     const Eigen::Vector3d& euler, const Eigen::Vector3d& euler_reference);
 
   double window_start_;
   bool xy_area_;
   long samples_ = 0;
   std::array<double, 6> sum_sq_{};
   std::array<double, 6> max_{};
-  // Welford running mean and co-moments of X, Y.
-  double mean_x_ = 0.0, mean_y_ = 0.0, m2_xx_ = 0.0, m2_yy_ = 0.0, c_xy_ = 0.0;
+  // Sums of X, Y offsets from the window's first point and of their products.
+  double origin_x_ = 0.0, origin_y_ = 0.0;
+  double sum_x_ = 0.0, sum_y_ = 0.0, sum_xx_ = 0.0, sum_yy_ = 0.0, sum_xy_ = 0.0;
   StreamingConvexHull hull_;
 };
 

@@ -16,11 +16,12 @@ namespace {
 
 using Dispatch = py::handle (*)(py::detail::function_call&);
 
-/// What the guard keeps of each overload it wraps: the dispatch function it had, and the
-/// Python name to quote in the error ("QFilter.update"; property functions have no name
-/// of their own).
+/// What the guard keeps of each overload it wraps: the dispatch function it had, the first
+/// argument to check, and the Python name to quote in the error ("QFilter.update";
+/// property functions have no name of their own).
 struct Guarded {
   Dispatch original;
+  std::size_t first_checked;
   std::string where;
 };
 
@@ -33,35 +34,37 @@ std::unordered_map<const py::detail::function_record*, Guarded>& guarded_overloa
 
 std::string qualname(py::handle cls) { return py::str(cls.attr("__qualname__")).cast<std::string>(); }
 
-/// Raises TypeError if `obj` (or, one level down, an item of a tuple or list it is) was
-/// never initialised. `where` names the function that was called.
-void refuse_uninitialised(py::handle obj, const std::string& where) {
-  auto refuse = [&where](py::handle bad) {
-    const std::string name = qualname(py::type::handle_of(bad));
-    throw py::type_error(name + " object was not initialised (it was made by " + name +
-                         ".__new__ and given neither __init__ nor __setstate__), so " + where +
-                         " cannot use it");
-  };
-  if (is_uninitialised(obj)) refuse(obj);
-  // A list or tuple converts to std::vector<T> item by item, and *args arrive as a tuple.
-  // (Dicts are left alone: **kwargs of the params classes go through the guarded field
-  // setters, and deepcopy's memo may legitimately hold an object it is about to restore.)
-  if (PyTuple_Check(obj.ptr()) || PyList_Check(obj.ptr())) {
-    for (py::handle item : obj) {
-      if (is_uninitialised(item)) refuse(item);
+[[noreturn]] void refuse(PyObject* obj, const std::string& where) {
+  const std::string name = qualname(py::type::handle_of(obj));
+  throw py::type_error(name + " object was not initialised (it was made by " + name +
+                       ".__new__ and given neither __init__ nor __setstate__), so " + where +
+                       " cannot use it");
+}
+
+/// Raises TypeError if `arg` (or, one level down, an item of a tuple or list it is) was
+/// never initialised. `where` names the function that was called. This runs for every
+/// argument of every call, so the usual answers come from type flags: bound classes are
+/// heap types, while floats, ints, strings and numpy arrays are not.
+void refuse_uninitialised(PyObject* arg, const std::string& where) {
+  PyTypeObject* const type = Py_TYPE(arg);
+  if (PyType_HasFeature(type, Py_TPFLAGS_HEAPTYPE)) {
+    if (is_uninitialised(arg)) refuse(arg, where);
+  } else if (PyType_HasFeature(type, Py_TPFLAGS_TUPLE_SUBCLASS | Py_TPFLAGS_LIST_SUBCLASS)) {
+    // A list or tuple converts to std::vector<T> item by item, and *args arrive as a
+    // tuple. (Dicts are left alone: **kwargs of the params classes go through the guarded
+    // field setters, and deepcopy's memo may hold an object it is about to restore.)
+    PyObject* const* items = PySequence_Fast_ITEMS(arg);
+    for (Py_ssize_t i = 0; i < PySequence_Fast_GET_SIZE(arg); ++i) {
+      if (is_uninitialised(items[i])) refuse(items[i], where);
     }
   }
 }
 
 /// What every guarded overload runs: refuse uninitialised arguments, then the original.
 py::handle guarded_dispatch(py::detail::function_call& call) {
-  const py::detail::function_record& rec = call.func;
-  // A constructor's first argument is pybind11's pointer to the object being built (not a
-  // Python object); __setstate__'s first is the fresh object it is there to restore.
-  const bool fresh_self_allowed = rec.is_constructor || std::strcmp(rec.name, "__setstate__") == 0;
-  const Guarded& guarded = guarded_overloads().at(&rec);
-  for (std::size_t i = fresh_self_allowed ? 1 : 0; i < call.args.size(); ++i) {
-    refuse_uninitialised(call.args[i], guarded.where);
+  const Guarded& guarded = guarded_overloads().at(&call.func);
+  for (std::size_t i = guarded.first_checked; i < call.args.size(); ++i) {
+    if (call.args[i]) refuse_uninitialised(call.args[i].ptr(), guarded.where);
   }
   return guarded.original(call);
 }
@@ -78,7 +81,10 @@ py::detail::function_record* record_of(py::handle callable) {
 void guard_function(py::handle callable, const std::string& where) {
   for (auto* rec = record_of(callable); rec != nullptr; rec = rec->next) {
     if (rec->impl == &guarded_dispatch) continue;  // reached twice (an alias of a function)
-    guarded_overloads()[rec] = Guarded{rec->impl, where};
+    // A constructor's first argument is pybind11's pointer to the object being built (not a
+    // Python object); __setstate__'s first is the fresh object it is there to restore.
+    const bool fresh_self = rec->is_constructor || std::strcmp(rec->name, "__setstate__") == 0;
+    guarded_overloads()[rec] = Guarded{rec->impl, fresh_self ? 1U : 0U, where};
     rec->impl = &guarded_dispatch;
   }
 }
@@ -138,7 +144,12 @@ void guard_class(py::handle cls, std::unordered_set<PyObject*>& seen) {
 // "not registered" is exactly "never initialised".
 bool is_uninitialised(py::handle obj) {
   static PyTypeObject* const base = instance_base();
-  if (!obj || !PyObject_TypeCheck(obj.ptr(), base)) return false;
+  if (!obj) return false;
+  // Bound classes are heap types that inherit pybind11's __new__: two cheap tests answer
+  // for most objects before the walk through the MRO.
+  PyTypeObject* const type = Py_TYPE(obj.ptr());
+  if (!PyType_HasFeature(type, Py_TPFLAGS_HEAPTYPE)) return false;
+  if (type->tp_new != base->tp_new && !PyType_IsSubtype(type, base)) return false;
   auto* inst = reinterpret_cast<py::detail::instance*>(obj.ptr());
   if (inst->simple_layout) return !inst->simple_instance_registered;
   for (const auto& v_h : py::detail::values_and_holders(inst)) {

@@ -8,7 +8,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AccelGateMode', 'AccelerationDob', 'AllocationMethod', 'AllocationResult', 'AllocationStart', 'AttitudeAllocator', 'AttitudeAllocatorParams', 'AttitudeControllerKind', 'AttitudeEkf', 'AttitudeEkfParams', 'AttitudeReference', 'CascadeEstimator', 'CascadeEstimatorParams', 'DivergenceError', 'DobMode', 'DobSettings', 'DrydenParams', 'DrydenTurbulence', 'EstimatorKind', 'HarmonicSeries', 'Imu', 'ImuMeasurement', 'ImuParams', 'Mixer', 'MixerOutput', 'NestedAttitudeController', 'NestedAttitudeOutput', 'NestedAttitudeParams', 'ParameterError', 'PassThroughEstimatorParams', 'PeriodicDisturbance', 'PlantInput', 'PositionControlOutput', 'PositionController', 'PositionControllerParams', 'PositionReference', 'PositionSensor', 'PositionSensorParams', 'QFilter', 'QFilterDesign', 'QFilterParams', 'Quadrotor', 'QuadrotorParams', 'QuadrotorState', 'RateKalmanFilter', 'RateKalmanFilterParams', 'ReferenceAngleFilter', 'ReferenceAngleFilterParams', 'ReferenceKind', 'ReferenceParams', 'RunMetrics', 'Scenario', 'SimulationLog', 'SlidingModeAttitudeController', 'SlidingModeOutput', 'SlidingModeParams', 'StateEstimate', 'VelocityDob', 'WindField', 'WindParams', 'allocation_jacobian', 'allocation_output', 'analytical_allocation', 'attitude_coupling', 'benchmark_allocation', 'body_rate_matrix', 'convex_hull_area', 'design_summary', 'euler_from_gravity', 'euler_rate_matrix', 'heading_from_magnetometer', 'helix_allocation_commands', 'magnetic_dip', 'q_filter_response', 'q_filter_sensitivity', 'replay_flight_log', 'rotation_matrix', 'set_position_bandwidth', 'signed_power', 'signed_power_derivative', 'simulate', 'switching_function', 'wrap_angle']
+__all__: list[str] = ['AccelGateMode', 'AccelerationDob', 'AllocationMethod', 'AllocationResult', 'AllocationStart', 'AttitudeAllocator', 'AttitudeAllocatorParams', 'AttitudeControllerKind', 'AttitudeEkf', 'AttitudeEkfParams', 'AttitudeReference', 'CascadeEstimator', 'CascadeEstimatorParams', 'DivergenceError', 'DobMode', 'DobSettings', 'DrydenParams', 'DrydenTurbulence', 'EstimatorKind', 'HarmonicSeries', 'Imu', 'ImuMeasurement', 'ImuParams', 'Mixer', 'MixerOutput', 'NestedAttitudeController', 'NestedAttitudeOutput', 'NestedAttitudeParams', 'ParameterError', 'PassThroughEstimatorParams', 'PeriodicDisturbance', 'PlantInput', 'PositionControlOutput', 'PositionController', 'PositionControllerParams', 'PositionReference', 'PositionSensor', 'PositionSensorParams', 'QFilter', 'QFilterDesign', 'QFilterParams', 'Quadrotor', 'QuadrotorParams', 'QuadrotorState', 'RateKalmanFilter', 'RateKalmanFilterParams', 'ReferenceAngleFilter', 'ReferenceAngleFilterParams', 'ReferenceKind', 'ReferenceParams', 'RunMetrics', 'Scenario', 'SimulationLog', 'SlidingModeAttitudeController', 'SlidingModeOutput', 'SlidingModeParams', 'StateEstimate', 'VelocityDob', 'WindField', 'WindParams', 'allocation_jacobian', 'allocation_output', 'analytical_allocation', 'attitude_coupling', 'benchmark_allocation', 'body_rate_matrix', 'build_info', 'convex_hull_area', 'design_summary', 'euler_from_gravity', 'euler_rate_matrix', 'heading_from_magnetometer', 'helix_allocation_commands', 'magnetic_dip', 'q_filter_response', 'q_filter_sensitivity', 'replay_flight_log', 'rotation_matrix', 'set_position_bandwidth', 'signed_power', 'signed_power_derivative', 'simulate', 'switching_function', 'wrap_angle']
 class DivergenceError(RuntimeError):
     """
     A simulation left the region where its numbers mean anything; the message says when (time and step) and why.
@@ -31,10 +31,20 @@ class QuadrotorParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: mass, inertia_xx, inertia_yy, inertia_zz, arm_length, gravity, thrust_factor, drag_factor, rotor_inertia, rotor_speed_min, rotor_speed_max, motor_time_constant, linear_drag, center_of_pressure_height.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def hover_rotor_speed(self) -> float:
         """
         rotor speed at which four equal rotors hover [rad/s]
@@ -185,10 +195,20 @@ class ParameterError:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: mass_scale, inertia_scale, thrust_factor_scale, drag_factor_scale.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def apply(self, nominal: QuadrotorParams) -> QuadrotorParams:
         """
         The plant parameters that fly when the controllers believe `nominal`.
@@ -251,10 +271,20 @@ class QuadrotorState:
         """
         Keyword construction; omitted parts are zero.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[16, 1]"]) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
     def as_array(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[16, 1]"]:
         """
         The 16-entry state vector (a copy).
@@ -321,10 +351,20 @@ class PlantInput:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: rotor_speed_command, wind_velocity, disturbance.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -357,6 +397,14 @@ class MixerOutput:
     """
     Result of Mixer.allocate.
     """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def __repr__(self) -> str:
         ...
     @property
@@ -385,6 +433,14 @@ class Mixer:
     """
     def __init__(self, params: QuadrotorParams) -> None:
         ...
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def allocate(self, controls: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"]) -> MixerOutput:
         """
         Rotor speeds for U, clipped to the rotor limits, with the realised U and a clip mask.
@@ -408,6 +464,14 @@ class Quadrotor:
     """
     def __init__(self, params: QuadrotorParams) -> None:
         ...
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def derivative(self, state: QuadrotorState, input: PlantInput) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[16, 1]"]:
         """
         dx/dt (16 entries) for the state and input.
@@ -475,10 +539,20 @@ class DrydenParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: altitude, wind_speed_at_20ft, airspeed, min_advection_speed.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def advection_speed(self, mean_wind_speed: typing.SupportsFloat | typing.SupportsIndex) -> float:
         """
         V = max(mean_wind_speed, airspeed, min_advection_speed) [m/s].
@@ -538,6 +612,14 @@ class DrydenTurbulence:
     def __init__(self, params: DrydenParams, mean_wind_speed: typing.SupportsFloat | typing.SupportsIndex, dt: typing.SupportsFloat | typing.SupportsIndex, seed: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
         """
         mean_wind_speed [m/s] >= 0 sets the advection speed; dt [s] > 0 the sample time.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
         """
     def __repr__(self) -> str:
         ...
@@ -615,10 +697,20 @@ class HarmonicSeries:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: fundamental, amplitudes, phases.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def evaluate(self, t: typing.SupportsFloat | typing.SupportsIndex) -> float:
         """
         s(t) at one time t [s].
@@ -670,6 +762,12 @@ class PeriodicDisturbance:
         D(t) = offset (6 constants).
         """
     @staticmethod
+    def from_dict(data):
+        """
+        The PeriodicDisturbance of :meth:`to_dict` data
+            (:func:`quadrobust.scenario_io.periodic_from_dict`).
+        """
+    @staticmethod
     def sum_of_sines(channel: typing.SupportsInt | typing.SupportsIndex, amplitudes: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], frequencies: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], phases: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> PeriodicDisturbance:
         """
         sum_i amplitudes[i] sin(frequencies[i] t + phases[i]) on one channel (frequencies [rad/s] > 0; phases empty = 0).
@@ -711,10 +809,20 @@ class PeriodicDisturbance:
         """
         series: list of HarmonicSeries; gains: (6, len(series)) array; offset: 6 constants. No arguments: D(t) = 0.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: tuple) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
     def add_offset(self, offset: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[6, 1]"]) -> PeriodicDisturbance:
         """
         Add constants (6,) to the offset; returns self.
@@ -740,6 +848,11 @@ class PeriodicDisturbance:
     def evaluate_series(self, times: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]"]:
         """
         D at each time [s] as an (n, 6) array, in one C++ call.
+        """
+    def to_dict(self) -> dict:
+        """
+        ``{"series", "gains", "offset"}`` as JSON data
+            (:func:`quadrobust.scenario_io.periodic_to_dict`).
         """
     @property
     def gains(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, n]"]:
@@ -774,10 +887,20 @@ class WindParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: mean_velocity, turbulence_enabled, turbulence.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def horizontal_mean_speed(self) -> float:
         """
         |(mean_x, mean_y)| [m/s], the Dryden advection input.
@@ -821,6 +944,14 @@ class WindField:
     def __init__(self, params: WindParams, dt: typing.SupportsFloat | typing.SupportsIndex, seed: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
         """
         dt [s] > 0 is the sample time.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
         """
     def __repr__(self) -> str:
         ...
@@ -879,10 +1010,20 @@ class ImuParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: accel_noise_density, accel_bias, accel_bias_random_walk, gyro_noise_density, gyro_bias, gyro_bias_random_walk, magnetic_field, mag_noise_density, mag_bias, yaw_noise_std, yaw_bias, gravity.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -1005,10 +1146,20 @@ class PositionSensorParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: noise_std, bias.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -1043,10 +1194,20 @@ class ImuMeasurement:
         """
         Keyword construction (e.g. to feed an estimator recorded data); omitted parts are zero.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: tuple) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
     @property
     def accel(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         """
@@ -1074,6 +1235,14 @@ class Imu:
     def __init__(self, params: ImuParams, dt: typing.SupportsFloat | typing.SupportsIndex, seed: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
         """
         Validates params; dt [s] is the sample period (> 0); seed selects the noise.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
         """
     def reset(self, seed: typing.SupportsInt | typing.SupportsIndex) -> None:
         """
@@ -1137,6 +1306,14 @@ class PositionSensor:
         """
         Validates params; seed selects the noise.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def reset(self, seed: typing.SupportsInt | typing.SupportsIndex) -> None:
         """
         Restart the noise as if freshly constructed with this seed.
@@ -1177,10 +1354,20 @@ class QFilterParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: kind, cutoff, fundamental, n_bandpass, bandwidth, order, lower_corner_floor.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def sigma(self) -> float:
         """
         sigma = bandwidth / 2 [rad/s].
@@ -1271,10 +1458,20 @@ class QFilterDesign:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: max_gain, max_gain_frequency, low_frequency_sensitivity, low_frequency, harmonic_frequencies, harmonic_sensitivity.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -1351,10 +1548,20 @@ class QFilter:
         """
         Keyword construction: the QFilterParams fields (those a kind does not use may be omitted), dt [s] (default 1e-3) and derivative.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: tuple) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
     @typing.overload
     def band_response(self, band: typing.SupportsInt | typing.SupportsIndex, omega: typing.SupportsFloat | typing.SupportsIndex) -> complex:
         """
@@ -1462,10 +1669,20 @@ class PositionControllerParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: kp, kd, ki, yaw_reference, max_tilt, min_vertical_acceleration, nominal_mass, gravity, min_thrust, max_thrust.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -1572,10 +1789,20 @@ class PositionReference:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: position, velocity, acceleration.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -1608,6 +1835,14 @@ class PositionControlOutput:
     """
     Result of PositionController.update.
     """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def __repr__(self) -> str:
         ...
     @property
@@ -1642,6 +1877,14 @@ class PositionController:
     def __init__(self, params: PositionControllerParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
         """
         params: PositionControllerParams; dt [s] > 0: the control period.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
         """
     def __repr__(self) -> str:
         ...
@@ -1690,10 +1933,20 @@ class ReferenceAngleFilterParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: natural_frequency, damping.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -1736,10 +1989,20 @@ class AttitudeReference:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: angle, rate, acceleration.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -1780,6 +2043,14 @@ class ReferenceAngleFilter:
     def __init__(self, params: ReferenceAngleFilterParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
         """
         params: ReferenceAngleFilterParams; dt [s] > 0: the sample period.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
         """
     def __repr__(self) -> str:
         ...
@@ -1837,10 +2108,20 @@ class SlidingModeParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: alpha, upsilon, eta, k_d, k_switch, boundary_layer, nominal_inertia.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -1909,6 +2190,14 @@ class SlidingModeOutput:
     """
     Result of SlidingModeAttitudeController.update.
     """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def __repr__(self) -> str:
         ...
     @property
@@ -1943,6 +2232,14 @@ class SlidingModeAttitudeController:
     def __init__(self, params: SlidingModeParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
         """
         params: SlidingModeParams; dt [s] > 0: the control period.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
         """
     def __repr__(self) -> str:
         ...
@@ -2010,10 +2307,20 @@ class AccelGateMode:
     @typing.overload
     def __ne__(self, other: typing.Any) -> bool:
         ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
     def __str__(self) -> str:
         ...
     @property
@@ -2040,10 +2347,20 @@ class AttitudeEkfParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: gyro_noise_density, gyro_bias_random_walk, accel_noise_std, yaw_noise_std, initial_angle_std, initial_bias_std, gravity, accel_gate, accel_gate_mode, accel_lowpass_cutoff, use_magnetometer, mag_norm_gate, mag_dip_gate, mag_norm_reference, mag_dip_reference, mag_reference_samples, mag_declination.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -2206,10 +2523,20 @@ class RateKalmanFilterParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: jerk_noise_density, measurement_noise_std, initial_rate_std, initial_acceleration_std, steady_state_gain.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -2276,10 +2603,20 @@ class CascadeEstimatorParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: ekf, rate, observer_bandwidth, acceleration_aiding_bandwidth, gravity.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -2335,6 +2672,14 @@ class StateEstimate:
     def __init__(self) -> None:
         """
         A zero estimate (level, at rest).
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
         """
     @property
     def acceleration(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
@@ -2393,6 +2738,14 @@ class AttitudeEkf:
     def __init__(self, params: AttitudeEkfParams) -> None:
         """
         Validates params.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
         """
     def predict(self, gyro: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
         """
@@ -2491,6 +2844,14 @@ class RateKalmanFilter:
         """
         Validates params; dt [s] is the nominal sample period.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def reset(self, rate: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., acceleration: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> None:
         """
         State and P to their initial values.
@@ -2536,6 +2897,14 @@ class CascadeEstimator:
     def __init__(self, params: CascadeEstimatorParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
         """
         Validates params; dt [s] is the sample period of update().
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
         """
     def reset(self, position: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], velocity: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], euler: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], gyro_bias: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> None:
         """
@@ -2652,10 +3021,20 @@ class AllocationMethod:
     @typing.overload
     def __ne__(self, other: typing.Any) -> bool:
         ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
     def __str__(self) -> str:
         ...
     @property
@@ -2705,10 +3084,20 @@ class AllocationStart:
     @typing.overload
     def __ne__(self, other: typing.Any) -> bool:
         ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
     def __str__(self) -> str:
         ...
     @property
@@ -2735,10 +3124,20 @@ class AttitudeAllocatorParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: method, warm_start, lower, upper, rate_limit, yaw_weight, min_vertical_acceleration, nominal_mass, gravity, max_iterations, tolerance.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def exact_fit_cost(self) -> float:
         """
         J [m^2/s^4] at or below which a point is accepted as an exact fit: 1/2 (tolerance / nominal_mass)^2
@@ -2845,6 +3244,14 @@ class AllocationResult:
     """
     NON_FINITE_INPUT: typing.ClassVar[int] = -11
     NON_FINITE_RESULT: typing.ClassVar[int] = -10
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def __repr__(self) -> str:
         ...
     @property
@@ -2902,6 +3309,14 @@ class AttitudeAllocator:
     def __init__(self, params: AttitudeAllocatorParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
         """
         params: AttitudeAllocatorParams; dt [s] > 0: the period between calls. Starts at hover.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
         """
     def __repr__(self) -> str:
         ...
@@ -2976,10 +3391,20 @@ class NestedAttitudeParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: angle_kp, angle_ki, angle_kd, rate_kp, rate_ki, accel_kp, accel_ki, k_lambda, feedforward, max_rate_reference, nominal_inertia.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -3080,6 +3505,14 @@ class NestedAttitudeOutput:
     """
     Result of NestedAttitudeController.update.
     """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def __repr__(self) -> str:
         ...
     @property
@@ -3124,6 +3557,14 @@ class NestedAttitudeController:
     def __init__(self, params: NestedAttitudeParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
         """
         params: NestedAttitudeParams; dt [s] > 0: the control period.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
         """
     def __repr__(self) -> str:
         ...
@@ -3224,10 +3665,20 @@ class DobMode:
     @typing.overload
     def __ne__(self, other: typing.Any) -> bool:
         ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
     def __str__(self) -> str:
         ...
     @property
@@ -3277,10 +3728,20 @@ class ReferenceKind:
     @typing.overload
     def __ne__(self, other: typing.Any) -> bool:
         ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
     def __str__(self) -> str:
         ...
     @property
@@ -3330,10 +3791,20 @@ class EstimatorKind:
     @typing.overload
     def __ne__(self, other: typing.Any) -> bool:
         ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
     def __str__(self) -> str:
         ...
     @property
@@ -3383,10 +3854,20 @@ class AttitudeControllerKind:
     @typing.overload
     def __ne__(self, other: typing.Any) -> bool:
         ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
     def __str__(self) -> str:
         ...
     @property
@@ -3413,10 +3894,20 @@ class PassThroughEstimatorParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: attitude_noise_std, attitude_bias, observer_bandwidth, gravity.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -3475,10 +3966,20 @@ class DobSettings:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: mode, q.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def to_dict(self) -> dict:
         """
         The fields as a dict of plain Python values (lists for vectors).
@@ -3517,10 +4018,20 @@ class ReferenceParams:
         """
         Keyword construction; omitted fields keep their defaults. Valid keywords: kind, center, radius, angular_rate, climb_rate.
         """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
     def evaluate(self, t: typing.SupportsFloat | typing.SupportsIndex) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]]:
         """
         (position, velocity, acceleration) of the reference at time t [s].
@@ -3578,7 +4089,19 @@ class Scenario:
     Everything one closed-loop run needs. Scenario.hover() and Scenario.helix() are the thesis's section 8.2 presets (chapter 7 stack), Scenario.helix_af() the section 8.1 one (chapter 6 stack).
     """
     __hash__: typing.ClassVar[None] = None
-    field_names: typing.ClassVar[tuple] = ('nominal', 'parameter_error', 'wind', 'periodic', 'imu', 'position_sensor', 'estimator_kind', 'estimator', 'cascade', 'position_control', 'reference_filter', 'allocation', 'attitude_controller', 'attitude_control', 'nested_attitude', 'position_dob', 'attitude_dob', 'reference', 'duration', 'dt', 'substeps', 'seed', 'max_position_error', 'max_tilt')
+    field_names: typing.ClassVar[tuple] = ('nominal', 'parameter_error', 'wind', 'periodic', 'imu', 'position_sensor', 'estimator_kind', 'estimator', 'cascade', 'position_control', 'reference_filter', 'allocation', 'attitude_controller', 'attitude_control', 'nested_attitude', 'position_dob', 'attitude_dob', 'reference', 'duration', 'dt', 'substeps', 'seed', 'max_position_error', 'max_tilt', 'log_every', 'log_series', 'metrics_window_start', 'max_log_megabytes')
+    @staticmethod
+    def from_dict(data, base = None):
+        """
+        A validated Scenario from :meth:`to_dict` data; ValueError names the dotted path of a
+            bad field (:func:`quadrobust.scenario_io.scenario_from_dict`).
+        """
+    @staticmethod
+    def from_json(text, base = None):
+        """
+        A validated Scenario from :meth:`to_json` text
+            (:func:`quadrobust.scenario_io.scenario_from_json`).
+        """
     @staticmethod
     def helix() -> Scenario:
         """
@@ -3604,19 +4127,42 @@ class Scenario:
         ...
     def __init__(self, **kwargs) -> None:
         """
-        Keyword construction; omitted fields keep their defaults. Valid keywords: nominal, parameter_error, wind, periodic, imu, position_sensor, estimator_kind, estimator, cascade, position_control, reference_filter, allocation, attitude_controller, attitude_control, nested_attitude, position_dob, attitude_dob, reference, duration, dt, substeps, seed, max_position_error, max_tilt.
+        Keyword construction; omitted fields keep their defaults. Valid keywords: nominal, parameter_error, wind, periodic, imu, position_sensor, estimator_kind, estimator, cascade, position_control, reference_filter, allocation, attitude_controller, attitude_control, nested_attitude, position_dob, attitude_dob, reference, duration, dt, substeps, seed, max_position_error, max_tilt, log_every, log_series, metrics_window_start, max_log_megabytes.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
         """
     def __repr__(self) -> str:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
+    def log_bytes(self) -> float:
+        """
+        Bytes the log's series will take.
+        """
+    def log_rows(self) -> int:
+        """
+        Rows the log will keep (0 with log_series False).
+        """
     def steps(self) -> int:
         """
         Number of control steps, round(duration / dt).
         """
     def to_dict(self) -> dict:
         """
-        The fields as a dict of plain Python values (lists for vectors).
+        The fields as nested JSON data: enums as names, vectors as lists, nested params as
+            dicts, the periodic disturbance structured (:func:`quadrobust.scenario_io.scenario_to_dict`).
+        """
+    def to_json(self, indent: int | None = 1) -> str:
+        """
+        This scenario as a versioned JSON document (:func:`quadrobust.scenario_io.scenario_to_json`).
         """
     def validate(self) -> None:
         """
@@ -3703,6 +4249,30 @@ class Scenario:
     def imu(self, arg0: ImuParams) -> None:
         ...
     @property
+    def log_every(self) -> int:
+        """
+        keep the log rows of every log_every-th step (k = 0, log_every, ...); the metrics still use every step
+        """
+    @log_every.setter
+    def log_every(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def log_series(self) -> bool:
+        """
+        False: keep metrics only, no series (memory independent of the duration)
+        """
+    @log_series.setter
+    def log_series(self, arg0: bool) -> None:
+        ...
+    @property
+    def max_log_megabytes(self) -> float:
+        """
+        a log larger than this [MiB] is refused before the run (use log_every or log_series)
+        """
+    @max_log_megabytes.setter
+    def max_log_megabytes(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def max_position_error(self) -> float:
         """
         |p - p_ref| beyond this ends the run as diverged [m]
@@ -3717,6 +4287,14 @@ class Scenario:
         """
     @max_tilt.setter
     def max_tilt(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def metrics_window_start(self) -> float:
+        """
+        the run's metrics (computed in the loop on every step) cover t >= this [s]
+        """
+    @metrics_window_start.setter
+    def metrics_window_start(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def nested_attitude(self) -> NestedAttitudeParams:
@@ -3818,6 +4396,14 @@ class RunMetrics:
     """
     RMS/max tracking errors (m, deg) and the hover X-Y area.
     """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def __repr__(self) -> str:
         ...
     @property
@@ -3833,7 +4419,7 @@ class RunMetrics:
     @property
     def samples(self) -> int:
         """
-        rows in the window
+        control steps in the window
         """
     @property
     def window_start(self) -> float:
@@ -3852,15 +4438,25 @@ class RunMetrics:
         """
 class SimulationLog:
     """
-    Per-step record of a closed-loop run (one row per control step).
+    Per-step record of a closed-loop run: one row per kept control step (every step, every log_every-th, or none in a metrics-only run); the metrics cover every step.
     """
     def __getstate__(self) -> dict:
         ...
-    def __setstate__(self, arg0: dict) -> None:
-        ...
-    def metrics(self, window_start: typing.SupportsFloat | typing.SupportsIndex = 5.0) -> RunMetrics:
+    def __reduce__(self) -> tuple:
         """
-        RunMetrics over t >= window_start (default 5 s: leaves out the start-up transient).
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
+    def metrics(self, window_start: typing.SupportsFloat | typing.SupportsIndex | None = None) -> RunMetrics:
+        """
+        RunMetrics of the run: by default over its own window (Scenario.metrics_window_start, computed in the loop on every step, whatever the log keeps); another window_start [s] recomputes them from the rows, which needs a full-rate log (log_every = 1). Raises ValueError if the window holds no step.
         """
     @property
     def allocation_fallbacks(self) -> int:
@@ -3913,6 +4509,11 @@ class SimulationLog:
         when it diverged [s]
         """
     @property
+    def dt(self) -> float:
+        """
+        control period of the run [s]
+        """
+    @property
     def euler(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) true Euler angles [rad]
@@ -3946,6 +4547,21 @@ class SimulationLog:
     def gyro_bias_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) estimated gyro bias [rad/s] (NaN with the pass-through estimator)
+        """
+    @property
+    def hover_reference(self) -> bool:
+        """
+        the reference was a hover point (the X-Y areas are defined)
+        """
+    @property
+    def interrupted(self) -> bool:
+        """
+        True if the run was stopped by an interrupt request (Ctrl-C)
+        """
+    @property
+    def log_every(self) -> int:
+        """
+        the rows are the steps k with k % log_every == 0
         """
     @property
     def message(self) -> str:
@@ -3985,7 +4601,7 @@ class SimulationLog:
     @property
     def steps(self) -> int:
         """
-        steps completed
+        control steps completed (the series may keep fewer rows: log_every)
         """
     @property
     def time(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
@@ -4008,6 +4624,14 @@ class AccelerationDob:
     """
     def __init__(self, q: QFilterParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def reset(self, estimate: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> None:
         """
         Restart in steady state with this estimate.
@@ -4027,6 +4651,14 @@ class VelocityDob:
     """
     def __init__(self, q: QFilterParams, nominal_inertia: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
     def reset(self, rates: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., estimate: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> None:
         """
         Restart in steady state.
@@ -4063,6 +4695,10 @@ def benchmark_allocation(method: typing.Any, calls: typing.SupportsInt | typing.
 def body_rate_matrix(euler: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 3]"]:
     """
     Inverse of T(Theta): body rates = W @ Euler rates.
+    """
+def build_info() -> dict:
+    """
+    How this extension was built, as a dict: compiler (CMake's id, e.g. 'GNU') and compiler_version, cxx_standard ('C++17'), build_type ('Release'), the eigen, nlopt (the linked library) and pybind11 versions, git_commit (HEAD of the source checkout when CMake was configured; None if it was not a git checkout) and git_dirty (True if tracked files differed from that commit then; None without a checkout).
     """
 def convex_hull_area(x: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], y: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]) -> float:
     """
@@ -4136,7 +4772,7 @@ def signed_power_derivative(e: typing.Annotated[numpy.typing.ArrayLike, numpy.fl
     """
 def simulate(scenario: Scenario) -> SimulationLog:
     """
-    Run the scenario to its end (or to divergence) entirely in C++, GIL released.
+    Run the scenario to its end (or to divergence) entirely in C++, GIL released. Ctrl-C stops a run on the main thread within a few thousand steps (KeyboardInterrupt).
     """
 def switching_function(s: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], boundary_layer: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Any:
     """

@@ -319,11 +319,11 @@ def run_summary(scenario: _core.Scenario, window_start: float = 5.0) -> dict:
     """
     scenario.validate()
     check_window(window_start, scenario)
-    if scenario.metrics_window_start != window_start:
-        # the loop computes the metrics of this window on every step, so they need no
-        # full-rate log (a decimated or metrics-only run summarises as well)
-        scenario = copy.deepcopy(scenario)
-        scenario.metrics_window_start = window_start
+    # The loop computes the metrics of this window on every step, so the summary needs no
+    # series at all: a metrics-only run (no log to allocate and fill; the same numbers).
+    scenario = copy.deepcopy(scenario)
+    scenario.metrics_window_start = window_start
+    scenario.log_series = False
     log = _core.simulate(scenario)
     return summarize(log, window_start)
 

@@ -21,9 +21,11 @@ What is drawn:
 - Traces longer than the panel has pixels are decimated to the minimum and maximum of
   each of :data:`ENVELOPE_BINS` bins, at the times they occur (:func:`minmax_decimate`):
   the drawn envelope is that of every sample, at a fraction of the drawing cost.
-- ``plot_disturbance`` and ``plot_controls`` add a zoomed column (a ~1 s window inside the
-  metrics window, raw samples) beside the whole run; variants are drawn from the widest
-  to the narrowest, translucent, so none hides another.
+- ``plot_disturbance`` and ``plot_controls`` draw the whole run as translucent min/max
+  bands (:func:`minmax_envelope`), the widest at the back, so none hides another, beside
+  a zoomed column of raw samples (a ~1 s window inside the metrics window). A channel a
+  run has no observer on (DOB mode 'none', as the chapter 6 stack's attitude channels)
+  gets no estimate and a note saying so, not a flat zero line.
 - The time before the metrics window (``Scenario.metrics_window_start``, 5 s in the
   presets) is shaded: the tables' RMS and maxima leave it out.
 - The X-Y track and its hull area (:func:`plot_hover_scatter`) exist for hover runs only
@@ -36,8 +38,10 @@ position DOB, e.g. ``"thesis N=5 2sigma=30"``); give ``labels=`` to override.
 Reference signals are black. The Euler reference and the true lumped disturbance
 depend on the run (the reference is the filtered output of that run's position loop;
 the lumped disturbance contains drag on that run's relative air speed), so with one
-run they are drawn in black, with several each run's own is drawn dashed in its colour.
-Units: SI, angles in degrees.
+run they are drawn in black, with several each run's own is drawn dashed in its colour
+(the true disturbance: a grey band spanning every run's over the whole run; in the zoom
+one black line when the runs' agree to 2 % of their range). Units: SI, angles in
+degrees.
 """
 
 from __future__ import annotations
@@ -50,7 +54,8 @@ import numpy as np
 __all__ = ["plot_position", "plot_position_error", "plot_error_distribution",
            "plot_trajectory_3d", "plot_attitude", "plot_disturbance", "plot_controls",
            "plot_hover_scatter", "save_all", "figure_names", "reference_kind",
-           "variant_label", "minmax_decimate", "ENVELOPE_BINS", "FIGURE_NAMES"]
+           "variant_label", "minmax_decimate", "minmax_envelope", "ENVELOPE_BINS",
+           "ZOOM_SECONDS", "FIGURE_NAMES"]
 
 _AXES = ("X", "Y", "Z")
 _ANGLES = ("roll phi", "pitch theta", "yaw psi")
@@ -150,6 +155,11 @@ def _runs(runs, labels) -> tuple[list, list[str]]:
     labels = [str(lab) for lab in labels]
     if len(labels) != len(runs):
         raise ValueError(f"labels ({len(labels)} given) must name every run ({len(runs)})")
+    for r, lab in zip(runs, labels):
+        log = getattr(r, "log", r)
+        if np.size(r.time) == 0 and getattr(log, "steps", 0) > 0:
+            raise ValueError(f"run {lab!r} kept no series (Scenario.log_series = False): "
+                             "there is nothing to plot; rerun it with log_series = True")
     return runs, labels
 
 
@@ -443,8 +453,8 @@ def plot_error_distribution(runs, labels: Sequence[str] | None = None, *, window
         ax.set_ylabel("density [1/m]")
     for i, (e, lab) in enumerate(zip(errors, labels)):
         if not e.shape[0]:
-            cdf_ax.plot([], [], color=f"C{i}",
-                        label=f"{lab}: no samples at t >= {_window_start(runs[i], window_start):g} s")
+            start = _window_start(runs[i], window_start)
+            cdf_ax.plot([], [], color=f"C{i}", label=f"{lab}: no samples at t >= {start:g} s")
             continue
         norm = np.sort(np.linalg.norm(e, axis=1))
         frac = np.arange(1, norm.size + 1) / norm.size

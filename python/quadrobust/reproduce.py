@@ -219,7 +219,8 @@ def _q_designs() -> dict:
 
 _Q_CAPTIONS = {
     "classical": "classical DOB Q = g/(s+g), g = 10 rad/s",
-    "thesis_N5_2s30": "the thesis's bank of eq 4.5/4.6, N = 5, 2 sigma = 30 rad/s (Tables 8.4, 8.6)",
+    "thesis_N5_2s30": "the thesis's bank of eq 4.5/4.6, N = 5, 2 sigma = 30 rad/s "
+                      "(Tables 8.4, 8.6)",
     "thesis_N5_2s10": "the same bank with narrow bands, 2 sigma = 10 rad/s",
     "notch_N5_2s20": "our notch variant (exact zeros of 1 - Q at the harmonics), N = 5, "
                      "2 sigma = 20 rad/s",
@@ -230,13 +231,13 @@ _Q_CAPTIONS = {
 def _figure_job(kind: str, name: str, duration, out: str):
     """One unit of figure work, self-contained so that a worker process can do it: a
     figure group (simulate its runs, draw them with figures.save_all) or one Q design
-    plot. Returns (kind, name, paths written, seconds)."""
+    plot. Returns (kind, name, paths written, wall seconds, CPU seconds, process id)."""
     from matplotlib.figure import Figure
 
     from . import design, figures
     from .results import run
 
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     out = Path(out)
     if kind == "group":
         scenarios = _figure_scenarios(duration)[name]
@@ -253,7 +254,8 @@ def _figure_job(kind: str, name: str, duration, out: str):
         figures._fixed_layout(fig, left=1.0, right=3.5, top=0.6, hgap=0.3)
         paths = [out / "q_design" / f"{name}.png"]
         fig.savefig(paths[0], dpi=100)
-    return kind, name, [str(p) for p in paths], time.perf_counter() - t0
+    return (kind, name, [str(p) for p in paths], time.perf_counter() - t0,
+            time.process_time() - cpu0, os.getpid())
 
 
 def _draw_figures(jobs, duration, out: Path, workers):
@@ -272,7 +274,8 @@ def _draw_figures(jobs, duration, out: Path, workers):
                   else "spawn")
         done = []
         try:
-            with ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context(method)) as pool:
+            context = multiprocessing.get_context(method)
+            with ProcessPoolExecutor(processes, mp_context=context) as pool:
                 futures = [pool.submit(_figure_job, kind, name, duration, str(out))
                            for kind, name in jobs]
                 for future in as_completed(futures):
@@ -283,6 +286,7 @@ def _draw_figures(jobs, duration, out: Path, workers):
         except (OSError, BrokenProcessPool):
             # e.g. a sandbox without semaphores: draw what is left here
             jobs = [job for job in jobs if job not in done]
+
     for kind, name in jobs:
         yield _figure_job(kind, name, duration, str(out))
 
@@ -310,7 +314,9 @@ def reproduce(out: str | Path, quick: bool = False, seeds=None, duration: float 
     duration : float, optional
         Override the run length [s].
     workers : int, optional
-        Threads for the runs (default: one per core).
+        Threads for the table runs and the most processes that draw the figures
+        (default: the thread pool's default; one figure process per core). 1 draws the
+        figures in this process.
     progress : bool, optional
         Show a progress bar (default: when stderr is a terminal or in a notebook).
 
@@ -320,6 +326,7 @@ def reproduce(out: str | Path, quick: bool = False, seeds=None, duration: float 
         The report's path.
     """
     start = time.perf_counter()
+    cpu_start = time.process_time()  # every thread of this process
     out = Path(out)
     for sub in ("tables", "figures", "q_design", "scenarios", "scenarios/runs"):
         (out / sub).mkdir(parents=True, exist_ok=True)
@@ -345,8 +352,12 @@ def reproduce(out: str | Path, quick: bool = False, seeds=None, duration: float 
 
         bar.set_description("figures")
         figure_paths, design_paths = {}, {}
+        worker_cpu = 0.0
         jobs = [("group", g) for g in figure_groups] + [("q", q) for q in _q_designs()]
-        for kind, name, paths, seconds in _draw_figures(jobs, duration, out, workers):
+        for kind, name, paths, seconds, cpu, pid in _draw_figures(jobs, duration, out,
+                                                                  workers):
+            # a worker's CPU time is not in this process's
+            worker_cpu += cpu if pid != os.getpid() else 0.0
             if kind == "group":
                 figure_paths[name] = [Path(p) for p in paths]
                 timings[f"figures {name}"] = seconds
@@ -374,6 +385,8 @@ def reproduce(out: str | Path, quick: bool = False, seeds=None, duration: float 
         bar.update(1)
 
     wall = time.perf_counter() - start
+    # this process (its table threads included) and the figure workers
+    timings["CPU (all processes)"] = time.process_time() - cpu_start + worker_cpu
     report = _report(tables, figure_paths, design_paths, q_summaries, seeds, duration, quick,
                      wall, timings, versions, out, figure_groups)
     path = out / "report.md"
@@ -462,7 +475,7 @@ def _bank_paragraph(tables, q_summaries) -> list[str]:
              "8.6": ("N=5", "5 BPFs", "N=3", "3 BPFs"),
              "8.5": ("2sigma=30", "2sigma=30", "2sigma=20", "2sigma=20"),
              "8.7": ("2sigma=30", "2sigma=30", "2sigma=20", "2sigma=20")}
-    verdicts = []
+    verdicts, thesis_verdicts = [], []
     for name, (a, ta, b, tb) in pairs.items():
         t = tables[name]
         row = "RMS(e_X m)"
@@ -474,14 +487,17 @@ def _bank_paragraph(tables, q_summaries) -> list[str]:
         th_b = _ratio(_cell(t, row, f"thesis {tb}"), _cell(t, row, "thesis DOB"))
         oracle = _ratio(_cell(t, row, "oracle mean"), cl)
         verdicts.append(_verdict(ours_a, spread))
+        thesis_verdicts.append(_verdict(th_a))
         lines.append(
             f"- Table {name}, RMS e_X relative to the classical DOB: ours {a} "
             f"{_times(ours_a)} ({_verdict(ours_a, spread)}), ours {b} {_times(ours_b)} "
             f"({_verdict(ours_b, spread)}); thesis {ta} {_times(th_a)} "
             f"({_verdict(th_a)}), thesis {tb} {_times(th_b)} ({_verdict(th_b)}). "
             f"The oracle (the exact disturbance fed forward) reaches {_times(oracle)}.")
+    better = thesis_verdicts.count("better")
     head = ("**The band-pass bank against the classical DOB.** The thesis finds its bank "
-            "better than the DOB in every table; ")
+            + ("better than its DOB in every table; " if better == len(thesis_verdicts)
+               else f"better than its DOB in {better} of {len(thesis_verdicts)} tables; "))
     worse = verdicts.count("worse")
     if worse == len(verdicts):
         head += "ours is worse in every table:"
@@ -531,10 +547,12 @@ def _stack_paragraph(tables) -> list[str]:
     t = tables["8.2"]
     row = "RMS(e_X m)"
     slsqp, slsqp_std = _cell(t, row, "SLSQP mean"), _cell(t, row, "SLSQP std")
-    analytical_col = next(c for c in t.columns if c.startswith("analytical") and c.endswith(" mean"))
+    analytical_col = next(c for c in t.columns
+                          if c.startswith("analytical") and c.endswith(" mean"))
     analytical = _cell(t, row, analytical_col)
     ours = _ratio(slsqp, analytical)
-    theirs = _ratio(_cell(t, row, "thesis Proposed Method"), _cell(t, row, "thesis Analytical Method"))
+    theirs = _ratio(_cell(t, row, "thesis Proposed Method"),
+                    _cell(t, row, "thesis Analytical Method"))
     spread = slsqp_std / slsqp if slsqp else 0.0
     text = (f"**Optimised vs analytical reference angles (Table 8.2).** RMS e_X with SLSQP / "
             f"with the closed form: ours {_times(ours)} ({_verdict(ours, spread)}), thesis "

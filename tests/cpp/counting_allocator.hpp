@@ -67,7 +67,9 @@ TEST(CountingAllocator, SeesAllocations) {
   ASSERT_NE(quadrobust::testing::g_sanitizer_hooks, 0) << "the sanitizer runtime refused the allocation hook";
 #endif
   const long before = quadrobust::testing::allocation_count();
-  auto* v = new double[3];
+  // Stored in a volatile, the pointer escapes: the compiler may not drop the pair
+  // (it may drop an unused new/delete pair, and does at -O1).
+  double* volatile v = new double[3];
   delete[] v;
   EXPECT_GT(quadrobust::testing::allocation_count(), before);
 }

@@ -1,22 +1,36 @@
 """Runs the C++ GoogleTest suite as part of pytest.
 
-The suite is configured and built with CMake into build/cpp-tests (incremental
-after the first run), then each area's executable (tests/cpp/<area>) runs as
-its own pytest case, so one `pytest` call runs every test of the project.
-Set QUADROBUST_CPP_BUILD_DIR to reuse another build tree.
+Each area's executable (tests/cpp/<area>) runs as its own pytest case, so one
+`pytest` call runs every test of the project. The executables are built with
+CMake first; the build prints its progress (a line per compiled file) straight
+to the terminal, also while pytest captures output.
+
+Where it builds: when `pip install .` built the extension from this checkout, its
+build tree (build/<wheel tag>, see pyproject.toml) already holds the compiled
+core library, so the test targets are added to that tree and the core is compiled
+once for the wheel and the tests alike. Without such a tree the suite builds in
+build/cpp-tests (incremental after the first run). QUADROBUST_CPP_BUILD_DIR
+names another build tree to use.
 """
 
+import collections
+import contextlib
+import json
 import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-BUILD = Path(os.environ.get("QUADROBUST_CPP_BUILD_DIR", ROOT / "build" / "cpp-tests"))
 AREAS = sorted(p.name for p in (ROOT / "tests" / "cpp").iterdir() if any(p.glob("*_test.cpp")))
+# What the test build switches; everything else (build type, compiler, flags) stays as
+# the tree has it, so that the objects the wheel build compiled remain valid.
+TEST_OPTIONS = ["-DQUADROBUST_BUILD_TESTS=ON", "-DQUADROBUST_BUILD_PYTHON=OFF",
+                "-DQUADROBUST_BUILD_BENCHMARKS=ON"]
 
 
 def _cmake():
@@ -26,18 +40,82 @@ def _cmake():
     pytest.fail("cmake not found: pip install cmake (it is in the [test] extra)")
 
 
-@pytest.fixture(scope="session")
-def cpp_build():
+def _cached(tree: Path, name: str):
+    """The value of `name` in tree/CMakeCache.txt, or None."""
+    with contextlib.suppress(OSError):
+        for line in (tree / "CMakeCache.txt").read_text(errors="replace").splitlines():
+            key, sep, value = line.partition("=")
+            if sep and key.split(":")[0] == name:
+                return value
+    return None
+
+
+def wheel_build_tree():
+    """The Ninja build tree in which `pip install .` built this interpreter's extension
+    from this checkout, or None (scikit-build-core notes the source directory and the
+    interpreter of each build in .skbuild-info.json)."""
+    for info_file in sorted((ROOT / "build").glob("*/.skbuild-info.json")):
+        try:
+            info = json.loads(info_file.read_text())
+        except (OSError, ValueError):
+            continue
+        tree = info_file.parent
+        same_source = Path(info.get("source_dir", "/nonexistent")).resolve() == ROOT
+        same_python = os.path.realpath(info.get("python_executable", "")) == os.path.realpath(sys.executable)
+        if same_source and same_python and _cached(tree, "CMAKE_GENERATOR") == "Ninja":
+            return tree
+    return None
+
+
+def build_commands():
+    """(build tree, [configure command, build command]) of the C++ suite."""
     cmake = _cmake()
-    generator = ["-G", "Ninja"] if shutil.which("ninja") else []
-    configure = [cmake, "-S", str(ROOT), "-B", str(BUILD), *generator,
-                 "-DCMAKE_BUILD_TYPE=Release", "-DQUADROBUST_BUILD_TESTS=ON",
-                 "-DQUADROBUST_BUILD_PYTHON=OFF", "-DQUADROBUST_BUILD_BENCHMARKS=ON"]
-    for cmd in (configure, [cmake, "--build", str(BUILD), "--parallel", str(os.cpu_count() or 2)]):
-        done = subprocess.run(cmd, capture_output=True, text=True)
-        if done.returncode != 0:
-            pytest.fail(f"{' '.join(cmd)} failed:\n{done.stdout[-6000:]}\n{done.stderr[-6000:]}")
-    return BUILD
+    configure = [cmake, "-S", str(ROOT)]
+    override = os.environ.get("QUADROBUST_CPP_BUILD_DIR")
+    ninja = shutil.which("ninja")
+    wheel_tree = None if override else wheel_build_tree()
+    if override:
+        tree = Path(override)
+    elif wheel_tree is not None and ninja:
+        tree = wheel_tree
+        # The wheel's tree names the ninja of pip's build environment, deleted since.
+        configure.append(f"-DCMAKE_MAKE_PROGRAM={ninja}")
+    else:
+        tree = ROOT / "build" / "cpp-tests"
+    if not (tree / "CMakeCache.txt").exists():
+        configure += [*(["-G", "Ninja"] if ninja else []), "-DCMAKE_BUILD_TYPE=Release"]
+    configure += ["-B", str(tree), *TEST_OPTIONS]
+    build = [cmake, "--build", str(tree), "--parallel", str(os.cpu_count() or 2)]
+    return tree, [configure, build]
+
+
+def _stream(cmd, tail):
+    """Runs cmd, copying its output line by line to stdout and into `tail`; returns the
+    exit code."""
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          errors="replace", bufsize=1) as proc:
+        for line in proc.stdout:
+            sys.stdout.write("  " + line)
+            sys.stdout.flush()
+            tail.append(line)
+    return proc.returncode
+
+
+@pytest.fixture(scope="session")
+def cpp_build(request):
+    tree, commands = build_commands()
+    capture = request.config.pluginmanager.getplugin("capturemanager")
+    # Shown while it happens: the build takes minutes the first time.
+    with capture.global_and_fixture_disabled() if capture else contextlib.nullcontext():
+        start = time.monotonic()
+        sys.stdout.write(f"\n[C++ suite] building the GoogleTest executables in {tree}\n")
+        for cmd in commands:
+            tail = collections.deque(maxlen=400)
+            code = _stream(cmd, tail)
+            if code != 0:
+                pytest.fail(f"{' '.join(cmd)} failed (exit code {code}):\n{''.join(tail)[-12000:]}")
+        sys.stdout.write(f"[C++ suite] built in {time.monotonic() - start:.0f} s\n")
+    return tree
 
 
 @pytest.mark.parametrize("area", AREAS)

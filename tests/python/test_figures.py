@@ -420,3 +420,23 @@ def test_a_diverged_run_still_plots(runs):
     assert texts[0].startswith("classical: diverged at t = ")
     texts = _legend_texts(figures.plot_position_error(r))
     assert texts[0] == "classical"  # no RMS for a diverged run
+
+
+def test_a_run_without_series_is_refused():
+    s = _short("hover", 2.0)
+    s.log_series = False
+    r = qr.run(s)
+    with pytest.raises(ValueError, match="kept no series.*log_series"):
+        figures.plot_position(r)
+
+
+def test_a_decimated_log_plots_its_rows():
+    s = _short("hover", 3.0)
+    s.log_every = 10
+    r = qr.run(s)
+    fig = figures.plot_controls(r, zoom=False)
+    band = _band_by_label(fig.axes[0], figures.variant_label(r))
+    assert band.get_paths()[0].vertices[:, 0].max() <= r.time[-1]
+    # the hull area is the run's own metric (computed in the loop on every step)
+    text = _legend_texts(figures.plot_hover_scatter(r))[0]
+    assert f"hull area {r.log.metrics().xy_hull_area:.3g} m^2" in text

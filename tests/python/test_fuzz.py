@@ -200,7 +200,7 @@ def check_scenario(preset, mutations, duration):
     return "flew", log.message
 
 
-_EXAMPLES = int(os.environ.get("QUADROBUST_FUZZ_EXAMPLES", "400"))
+_EXAMPLES = int(os.environ.get("QUADROBUST_FUZZ_EXAMPLES", "500"))
 _SEED = os.environ.get("QUADROBUST_FUZZ_SEED")
 
 

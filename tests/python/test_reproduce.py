@@ -72,7 +72,8 @@ def test_every_figure_has_a_caption_and_exists(report):
         assert (out / link).exists(), link
         i = next(k for k, line in enumerate(lines) if f"]({link})" in line)
         caption = next(line for line in lines[i + 1:] if line.strip())
-        assert caption.startswith("*Figure ") and caption.endswith("*") and len(caption) > 40, caption
+        assert caption.startswith("*Figure ") and caption.endswith("*"), caption
+        assert len(caption) > 40, caption
 
 
 def test_hover_area_only_for_hover_groups(report):

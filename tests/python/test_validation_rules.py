@@ -31,6 +31,11 @@ def test_rotor_inertia_is_part_of_the_body():
         qr.QuadrotorParams(rotor_inertia=0.6)
 
 
+def test_centre_of_pressure_lies_on_the_airframe():
+    with raises_naming(r"QuadrotorParams\.center_of_pressure_height \(519\.9\) must be within \+-2 arm_length"):
+        qr.QuadrotorParams(center_of_pressure_height=519.9)
+
+
 def test_idle_rotors_must_not_lift_the_vehicle():
     with raises_naming(r"QuadrotorParams\.rotor_speed_min \(400\) must give a total thrust 4 b omega_min\^2 below"):
         qr.QuadrotorParams(rotor_speed_min=400.0)
@@ -136,7 +141,7 @@ def test_sliding_mode_rate_gain_and_alpha_bounds():
 def test_reference_filter_fastest_pole_below_nyquist():
     with raises_naming(r"ReferenceAngleFilterParams\.natural_frequency \(1e\+300\) must keep the fastest pole"):
         qr.ReferenceAngleFilter(qr.ReferenceAngleFilterParams(natural_frequency=1e300), DT)
-    with raises_naming(r"ReferenceAngleFilterParams\.damping \(1000000\)"):
+    with raises_naming(r"ReferenceAngleFilterParams\.damping \(1e\+06\)"):
         qr.ReferenceAngleFilter(qr.ReferenceAngleFilterParams(damping=1e6), DT)
 
 
@@ -150,7 +155,7 @@ def test_nested_angle_gain_bound():
     ({"rate_limit": [0.0, 3.0, 1.0, 200.0]}, r"AttitudeAllocatorParams\.rate_limit\[0\] \(0\) must be > 0"),
     ({"upper": [0.5, 0.5, 3.1, 10.0]}, r"AttitudeAllocatorParams\.upper\[3\] \(10\) must be > nominal_mass gravity"),
     ({"lower": [0.1, -0.5, -3.1, 0.0]}, r"AttitudeAllocatorParams\.lower\[0\] \(0\.1\) must be <= 0"),
-    ({"max_iterations": 2**31 - 1}, r"AttitudeAllocatorParams\.max_iterations \(2147483647\) must be within \[1, 10000\]"),
+    ({"max_iterations": 2**31 - 1}, r"AttitudeAllocatorParams\.max_iterations \(2147483647\) must be <= 10000"),
     ({"tolerance": 1e-300}, r"AttitudeAllocatorParams\.tolerance \(1e-300\) must be >= 1e-14"),
 ])
 def test_allocator_box_keeps_hover_reachable_and_work_bounded(kwargs, message):
@@ -166,6 +171,18 @@ def test_binomial_order_is_bounded_where_the_realisation_is_accurate():
     for order in (25, 60, 2**31 - 1):  # 2**31 - 1 used to hang for hours
         with raises_naming(rf"QFilterParams\.order \({order}\) must be <= 24"):
             qr.QFilterParams(kind="binomial", order=order)
+
+
+def test_every_q_mode_must_be_resolved_at_dt():
+    for q in (qr.QFilterParams(cutoff=1e-300),  # e^{-g dt} rounds to 1: used to fly NaN
+              qr.QFilterParams(kind="thesis", n_bandpass=5, bandwidth=30.0, lower_corner_floor=1e-38)):
+        with pytest.raises(ValueError, match=r"QFilterParams\.(cutoff|lower_corner_floor) \(1e-(300|38)\).*1e-10 / dt"):
+            qr.QFilter(q, DT)
+    s = qr.Scenario.hover()
+    s.duration = 0.1
+    s.position_dob.q.lower_corner_floor = 1.1754943508222875e-38
+    with raises_naming(r"position_dob: QFilterParams\.lower_corner_floor"):
+        qr.simulate(s)
 
 
 def test_band_count_is_bounded():

@@ -90,10 +90,13 @@ void AttitudeAllocatorParams::validate() const {
     throw_invalid_field(kOwner, "min_vertical_acceleration", min_vertical_acceleration,
                         "be < gravity (" + format_value(gravity) + ") so that hover is feasible");
   }
-  if (!(max_iterations >= 1 && max_iterations <= kMaxIterations)) {
+  if (!(max_iterations >= 1)) {
+    throw_invalid_field(kOwner, "max_iterations", max_iterations, "be >= 1");
+  }
+  if (!(max_iterations <= kMaxIterations)) {
     throw_invalid_field(kOwner, "max_iterations", max_iterations,
-                        "be within [1, " + std::to_string(kMaxIterations) +
-                            "]: a call that cannot converge runs them all, in every control step");
+                        "be <= " + std::to_string(kMaxIterations) +
+                            ": a call that cannot converge runs them all, in every control step");
   }
   require_positive(kOwner, "tolerance", tolerance);
   if (!(tolerance >= kMinTolerance)) {

@@ -14,7 +14,10 @@ constexpr double kPi = 3.14159265358979323846;
 
 void PassThroughEstimatorParams::validate() const {
   constexpr const char* kOwner = "PassThroughEstimatorParams";
-  require_in_range(kOwner, "attitude_noise_std", attitude_noise_std, 0.0, kPi);
+  require_nonnegative(kOwner, "attitude_noise_std", attitude_noise_std);
+  if (!(attitude_noise_std <= kPi)) {
+    throw_invalid_field(kOwner, "attitude_noise_std", attitude_noise_std, "be <= pi");
+  }
   for (int i = 0; i < 3; ++i) {
     require_in_range(kOwner, "attitude_bias[" + std::to_string(i) + "]", attitude_bias(i), -kPi, kPi);
   }

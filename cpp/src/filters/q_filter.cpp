@@ -156,6 +156,28 @@ void QFilterParams::validate_sampling(double dt) const {
     throw_invalid_field(kOwner, "cutoff", cutoff,
                         "be < the Nyquist frequency pi/dt (" + format_value(nyquist) + ")");
   }
+  // Every mode must be resolvable at dt (header): the slowest real pole (thesis: the
+  // lowest corner; notch: the pairs' damping sigma) times dt at least kMinPoleDt.
+  const auto require_resolved = [&](const char* field, double value, double pole, const char* what) {
+    if (!(pole * dt >= kMinPoleDt)) {
+      throw_invalid_field(kOwner, field, value,
+                          std::string("make the ") + what + " (" + format_value(pole) +
+                              " rad/s) at least 1e-10 / dt = " + format_value(kMinPoleDt / dt) +
+                              " rad/s: a slower mode's pole e^{p dt} is not resolved from z = 1 in "
+                              "double precision");
+    }
+  };
+  require_resolved("cutoff", cutoff, cutoff, "cutoff");
+  if (kind == QFilterKind::thesis && n_bandpass > 0) {
+    // Lower corners grow with i, so band 1's is the lowest (floored or not).
+    const double lowest = lower_corner(*this, 1);
+    const bool floored = lower_corner_floor > 0.0 && lowest == lower_corner_floor;
+    require_resolved(floored ? "lower_corner_floor" : "bandwidth", floored ? lower_corner_floor : bandwidth,
+                     lowest, "lowest band corner max(fundamental - bandwidth/2, lower_corner_floor)");
+  }
+  if (kind == QFilterKind::notch && n_bandpass > 0) {
+    require_resolved("bandwidth", bandwidth, sigma(), "notch damping bandwidth/2");
+  }
   if (kind != QFilterKind::binomial && n_bandpass > 0) {
     const double top = n_bandpass * fundamental + sigma();
     if (!(top < nyquist)) {

@@ -23,6 +23,13 @@ void QuadrotorParams::validate() const {
   require_nonnegative(kOwner, "motor_time_constant", motor_time_constant);
   require_nonnegative(kOwner, "linear_drag", linear_drag);
   require_finite(kOwner, "center_of_pressure_height", center_of_pressure_height);
+  // The drag acts on the vehicle: its centre of pressure lies within the airframe, whose
+  // size the arms set (rotor tips at about two arm lengths from the centre at most).
+  if (!(std::abs(center_of_pressure_height) <= 2.0 * arm_length)) {
+    throw_invalid_field(kOwner, "center_of_pressure_height", center_of_pressure_height,
+                        "be within +-2 arm_length (" + format_value(2.0 * arm_length) +
+                            " m): the centre of pressure lies on the airframe");
+  }
   // A body that cannot lift itself cannot hover: say so here rather than in a diverging run.
   const double weight = mass * gravity;
   const double max_thrust = 4.0 * thrust_factor * rotor_speed_max * rotor_speed_max;

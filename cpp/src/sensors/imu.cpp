@@ -38,7 +38,8 @@ void ImuParams::validate() const {
   require_finite(owner, "mag_bias", mag_bias);
   // Heading errors: beyond pi a bias is the same bias wrapped, and a noise std beyond pi
   // leaves no heading information (the reading is wrapped to (-pi, pi]).
-  require_in_range(owner, "yaw_noise_std", yaw_noise_std, 0.0, kPi);
+  require_nonnegative(owner, "yaw_noise_std", yaw_noise_std);
+  if (!(yaw_noise_std <= kPi)) throw_invalid_field(owner, "yaw_noise_std", yaw_noise_std, "be <= pi");
   require_in_range(owner, "yaw_bias", yaw_bias, -kPi, kPi);
   require_positive(owner, "gravity", gravity);
 }

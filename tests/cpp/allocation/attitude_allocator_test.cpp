@@ -641,7 +641,7 @@ TEST(AttitudeAllocatorParams, TiltAndThrustMustBeFreeAndHoverInsideTheBox) {
   // Iterations and tolerance that make one control step unbounded or never converge.
   EXPECT_NO_THROW(with([](auto& p) { p.max_iterations = AttitudeAllocatorParams::kMaxIterations; }).validate());
   EXPECT_INVALID(with([](auto& p) { p.max_iterations = 2147483647; }).validate(),
-                 "AttitudeAllocatorParams.max_iterations (2147483647) must be within [1, 10000]");
+                 "AttitudeAllocatorParams.max_iterations (2147483647) must be <= 10000");
   EXPECT_NO_THROW(with([](auto& p) { p.tolerance = 1e-14; }).validate());
   EXPECT_INVALID(with([](auto& p) { p.tolerance = 1e-300; }).validate(), "AttitudeAllocatorParams.tolerance (1e-300) must be >= 1e-14");
 }

@@ -215,7 +215,7 @@ TEST(ReferenceAngleFilter, FastestPoleMustStayBelowNyquist) {
   // wn = 1e300 used to give Phi = NaN (inf * 0) and fly NaN references.
   EXPECT_INVALID(ReferenceAngleFilter({1e300, 1.0}, dt), "ReferenceAngleFilterParams.natural_frequency (1e+300)");
   // A huge damping puts the fast pole near 2 zeta wn.
-  EXPECT_INVALID(ReferenceAngleFilter({50.0, 1e6}, dt), "ReferenceAngleFilterParams.damping (1000000)");
+  EXPECT_INVALID(ReferenceAngleFilter({50.0, 1e6}, dt), "ReferenceAngleFilterParams.damping (1e+06)");
   EXPECT_NO_THROW((ReferenceAngleFilterParams{1e300, 1.0}.validate()));  // no dt, no rule
   EXPECT_INVALID((ReferenceAngleFilterParams{3200.0, 1.0}.validate_sampling(dt)), "Nyquist frequency pi/dt");
 }

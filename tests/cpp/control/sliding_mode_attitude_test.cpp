@@ -408,7 +408,7 @@ TEST(SlidingModeParams, SampledLoopRulesNameTheDominantGain) {
   EXPECT_INVALID(SlidingModeAttitudeController(p, dt), "SlidingModeParams.upsilon[2] (250000)");
   p = {};
   p.alpha(0) = 1.1e6;  // sqrt(alpha) dt = 1.05
-  EXPECT_INVALID(p.validate_sampling(dt), "SlidingModeParams.alpha[0] (1100000) must be < 1 / dt^2 = 1000000");
+  EXPECT_INVALID(p.validate_sampling(dt), "SlidingModeParams.alpha[0] (1.1e+06) must be < 1 / dt^2 = 1e+06");
   EXPECT_NO_THROW(p.validate_sampling(dt / 2));
   EXPECT_INVALID(p.validate_sampling(0.0), "SlidingModeAttitudeController.dt (0)");
 }

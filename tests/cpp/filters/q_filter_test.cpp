@@ -493,6 +493,25 @@ TEST(QFilterParamsValidation, BandCountBoundKeepsTheRealisationAccurate) {
   }
 }
 
+TEST(QFilterParamsValidation, EveryModeMustBeResolvedAtDt) {
+  // A cutoff of 1e-300 rad/s is positive, but e^{-g dt} rounds to 1 and the mode's steady
+  // state in / (1 - e^{-g dt}) is 0/0: the filter flew NaN.
+  EXPECT_INVALID(QFilter(binomial(1, 1e-300), kDt), "QFilterParams.cutoff (1e-300) must make the cutoff");
+  EXPECT_INVALID(QFilter(binomial(1, 1e-300), kDt), "at least 1e-10 / dt = 1e-07 rad/s");
+  // Table 8.5's floored band with a floor of 1.2e-38 rad/s (fuzzed; flew NaN at step 1).
+  EXPECT_INVALID(QFilter(thesis(5, 30.0, 15.0, 1.1754943508222875e-38), kDt),
+                 "QFilterParams.lower_corner_floor (1.1754943508222875e-38)");
+  // Unfloored, the lowest corner is w0 - sigma: here 15 - (15 - 1e-12).
+  EXPECT_INVALID(QFilter(thesis(5, 30.0 - 2e-12, 15.0), kDt), "QFilterParams.bandwidth (");
+  // A notch of damping sigma = 1e-13 rad/s is undamped at the resolution of e^{p dt}.
+  EXPECT_INVALID(QFilter(notch(5, 2e-13), kDt), "QFilterParams.bandwidth (2e-13) must make the notch damping");
+  // The slowest resolvable modes are accepted and keep Q_d(1) = 1.
+  QFilter slow(binomial(1, 1.0001e-7), kDt);
+  slow.reset(1.0);
+  EXPECT_NEAR(slow.update(1.0), 1.0, 1e-5);  // 1 - e^{p dt} = 1e-10 carries ~1e-6 rounding
+  EXPECT_NO_THROW(QFilter(thesis(5, 30.0, 15.0, 1e-6), kDt));
+}
+
 TEST(QFilterKindNames, RoundTripAndReject) {
   for (QFilterKind k : {QFilterKind::thesis, QFilterKind::notch, QFilterKind::binomial}) {
     EXPECT_EQ(q_filter_kind_from_string(to_string(k)), k);

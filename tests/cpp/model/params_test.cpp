@@ -122,6 +122,14 @@ TEST(QuadrotorParams, InertiaObeysTheTriangleInequality) {
   }
 }
 
+TEST(QuadrotorParams, CentreOfPressureLiesOnTheAirframe) {
+  QuadrotorParams p;
+  p.center_of_pressure_height = -0.5;  // two arm lengths below the CoM
+  EXPECT_NO_THROW(p.validate());
+  p.center_of_pressure_height = 519.9;  // a fuzzed lever arm that tipped the vehicle in 18 ms
+  EXPECT_INVALID(p.validate(), "QuadrotorParams.center_of_pressure_height (519.9) must be within +-2 arm_length (0.5 m)");
+}
+
 TEST(QuadrotorParams, RotorsArePartOfTheBodysInertia) {
   QuadrotorParams p;
   p.rotor_inertia = 0.25 * p.inertia_zz;

@@ -706,10 +706,11 @@ TEST(NestedAttitudeParams, AngleGainMustKeepTheSampledAngleLoopStable) {
   EXPECT_NO_THROW(p.validate());
   EXPECT_INVALID(p.validate_sampling(1e-3), "NestedAttitudeParams.angle_kp[1] (1e+12) must be < 2 (1 + angle_kd) / dt = 2000");
   EXPECT_INVALID(NestedAttitudeController(p, 1e-3), "NestedAttitudeParams.angle_kp[1] (1e+12)");
-  p.angle_kp(1) = 2500.0;
-  p.angle_kd(1) = 0.5;  // 2500 < 2 (1.5) / 1e-3 = 3000
+  p.angle_kp(1) = 2500.0;  // 2500 dt = 2.5 >= 2: diverges without Kd ...
+  EXPECT_INVALID(p.validate_sampling(1e-3), "NestedAttitudeParams.angle_kp[1] (2500)");
+  p.angle_kd(1) = 0.5;  // ... and is within 2 (1 + Kd) / dt = 3000 with it
+  EXPECT_NO_THROW(p.validate_sampling(1e-3));
   EXPECT_NO_THROW(p.validate_sampling(1e-4));
-  EXPECT_INVALID(p.validate_sampling(1e-3), "NestedAttitudeController.dt (0.001) must be small enough");  // g_N, with Kd
   // The constructor's rules are validate_sampling's.
   NestedAttitudeParams q;
   q.rate_kp.setConstant(1200.0);

@@ -546,7 +546,7 @@ TEST(ImuParamsTest, HeadingBiasAndNoiseAreAnglesWithinPi) {
   EXPECT_INVALID(p.validate(), "ImuParams.yaw_bias (1e+300) must be finite and within [-3.14159");
   p.yaw_bias = 0.0;
   p.yaw_noise_std = 4.0;  // beyond pi the (wrapped) compass reading carries no heading
-  EXPECT_INVALID(p.validate(), "ImuParams.yaw_noise_std (4) must be finite and within [0, 3.14159");
+  EXPECT_INVALID(p.validate(), "ImuParams.yaw_noise_std (4) must be <= pi");
   EXPECT_INVALID(Imu(p, 1e-3), "ImuParams.yaw_noise_std (4)");
 }
 

@@ -137,8 +137,14 @@ struct QFilterParams {
   /// still checked against their own domain.
   void validate() const;
   /// validate() plus the sampling rules for period dt [s] > 0: cutoff below the
-  /// Nyquist frequency pi/dt and, for thesis/notch with N > 0, N w0 + sigma below it.
+  /// Nyquist frequency pi/dt and, for thesis/notch with N > 0, N w0 + sigma below it;
+  /// and every mode fast enough to be resolved: cutoff dt, each thesis lower corner
+  /// times dt and (notch) sigma dt at least kMinPoleDt. A slower mode's e^{p dt} lies
+  /// within 1e-10 of 1 (or rounds to exactly 1): its discrete gain 1 / (1 - e^{p dt}) then
+  /// carries a rounding error above 1e-6 relative (or is 1/0: a cutoff of 1e-300 flew NaN).
+  /// At dt = 1 ms that is a corner of 1e-7 rad/s, a time constant of 116 days.
   void validate_sampling(double dt) const;
+  static constexpr double kMinPoleDt = 1e-10;
 };
 
 /// Analytic Q(j omega) from the defining formula of params.kind (omega [rad/s]).

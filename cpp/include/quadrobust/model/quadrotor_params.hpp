@@ -33,7 +33,7 @@ struct QuadrotorParams {
   double rotor_speed_max = 600.0;          ///< [rad/s] upper rotor speed limit
   double motor_time_constant = 0.0;        ///< [s] first-order motor lag; 0 = ideal motors
   double linear_drag = 0.25;               ///< [N s/m] translational drag on relative air velocity
-  double center_of_pressure_height = 0.0;  ///< [m] drag acts this far above the CoM (body z)
+  double center_of_pressure_height = 0.0;  ///< [m] drag acts this far above the CoM (body z), |.| <= 2 arm_length
 
   /// RK4 on dx/dt = lambda x is stable for real lambda h >= -2.785 (the real root of
   /// 1 + z + z^2/2 + z^3/6 + z^4/24 = 1).

@@ -52,11 +52,17 @@ void enum_property(py::class_<T>& cls, const char* name, E T::*member, const cha
   py::object type = enum_type;
   cls.def_property(
       name, [member](const T& self) { return self.*member; },
-      [member, type](T& self, const py::object& value) {
+      [member, type, name](T& self, const py::object& value) {
         if (py::isinstance<py::str>(value)) {
           self.*member = type(value).template cast<E>();
-        } else {
+        } else if (py::isinstance(value, type)) {
           self.*member = value.cast<E>();
+        } else {
+          // pybind11 would raise RuntimeError "Unable to cast ..." for an int or a list
+          throw py::type_error(std::string(name) + " must be a " +
+                               py::str(type.attr("__name__")).cast<std::string>() +
+                               " or its name as a string, not " +
+                               py::str(py::type::of(value).attr("__name__")).cast<std::string>());
         }
       },
       doc);

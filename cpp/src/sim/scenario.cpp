@@ -30,6 +30,16 @@ void validate_dob(const char* field, const DobSettings& dob, double dt) {
   }
 }
 
+/// Runs a component's rule, prefixing its message with the scenario field it belongs to.
+template <typename Rule>
+void nested_rule(const char* field, Rule&& rule) {
+  try {
+    rule();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string(kOwner) + "." + field + ": " + e.what());
+  }
+}
+
 }  // namespace
 
 AttitudeAllocatorParams analytical_allocation() {
@@ -135,6 +145,27 @@ void Scenario::validate() const {
                  inertia(i));
     require_same(nested_inertia_fields[i], nested_attitude.nominal_inertia(i), "nominal.inertia()",
                  inertia(i));
+  }
+  // The rules that need the control period, for the components this scenario flies (so
+  // validate() refuses what simulate() would, with the field's path).
+  nested_rule("nominal", [&] { nominal.validate_integration_step(dt / substeps); });
+  nested_rule("plant (parameter_error.apply(nominal))", [&] {
+    const QuadrotorParams plant = parameter_error.apply(nominal);
+    plant.validate();
+    plant.validate_integration_step(dt / substeps);
+  });
+  nested_rule("periodic", [&] { periodic.validate_sampling(dt / (2.0 * substeps)); });
+  nested_rule("position_control", [&] { position_control.validate_sampling(dt); });
+  nested_rule("reference_filter", [&] { reference_filter.validate_sampling(dt); });
+  if (estimator_kind == EstimatorKind::cascade) {
+    nested_rule("cascade", [&] { cascade.validate_sampling(dt); });
+  } else {
+    nested_rule("estimator", [&] { estimator.validate_sampling(dt); });
+  }
+  if (attitude_controller == AttitudeControllerKind::nested) {
+    nested_rule("nested_attitude", [&] { nested_attitude.validate_sampling(dt); });
+  } else {
+    nested_rule("attitude_control", [&] { attitude_control.validate_sampling(dt); });
   }
   validate_dob("position_dob", position_dob, dt);
   validate_dob("attitude_dob", attitude_dob, dt);

@@ -53,7 +53,9 @@ TEST(Validation, PositiveStdNeedsANormalFiniteSquare) {
   }
   for (double bad : {0.0, -1.0, 1e-160, 1e-300, 1.4e154, 1e300, std::nan(""), HUGE_VAL}) {
     EXPECT_NE(message_of([&] { require_positive_std("P", "s", bad); }).find("P.s ("), std::string::npos) << bad;
-    if (bad > 0.0 && std::isfinite(bad)) EXPECT_FALSE(std::isnormal(bad * bad)) << bad;
+    if (bad > 0.0 && std::isfinite(bad)) {
+      EXPECT_FALSE(std::isnormal(bad * bad)) << bad;
+    }
   }
   EXPECT_EQ(message_of([] { require_positive_std("P", "s", 1e-300); }),
             "P.s (1e-300) must be finite and > 0 with a representable variance (value^2 normal: "

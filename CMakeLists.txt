@@ -20,6 +20,31 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# ---- sanitizers: -DQUADROBUST_SANITIZE="address;undefined" ----
+# AddressSanitizer and UndefinedBehaviorSanitizer for the core, the tests and the
+# benchmarks; a UBSan finding aborts the program (-fno-sanitize-recover), so it fails the
+# test that hit it. The allocation-count tests count through the sanitizer's own malloc
+# hooks there (tests/cpp/counting_allocator.hpp). Use a build tree of its own:
+#   cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+#         -DQUADROBUST_SANITIZE="address;undefined" -DQUADROBUST_BUILD_PYTHON=OFF
+#   cmake --build build/asan && ctest --test-dir build/asan
+set(QUADROBUST_SANITIZE "" CACHE STRING
+    "Sanitizers for every target: a list of address and undefined, e.g. \"address;undefined\" (empty: none)")
+if(QUADROBUST_SANITIZE)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    message(FATAL_ERROR "QUADROBUST_SANITIZE needs GCC or Clang (the compiler is ${CMAKE_CXX_COMPILER_ID})")
+  endif()
+  foreach(_qr_sanitizer IN LISTS QUADROBUST_SANITIZE)
+    if(NOT _qr_sanitizer MATCHES "^(address|undefined)$")
+      message(FATAL_ERROR "QUADROBUST_SANITIZE (\"${QUADROBUST_SANITIZE}\"): \"${_qr_sanitizer}\" is not "
+                          "supported; use address and/or undefined, e.g. -DQUADROBUST_SANITIZE=\"address;undefined\"")
+    endif()
+  endforeach()
+  list(JOIN QUADROBUST_SANITIZE "," _qr_sanitizers)
+  add_compile_options(-fsanitize=${_qr_sanitizers} -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${_qr_sanitizers})
+endif()
+
 # ---- system dependencies (Debian packages named in every failure message) ----
 find_package(Eigen3 3.4 CONFIG QUIET)
 if(NOT TARGET Eigen3::Eigen)

@@ -17,6 +17,7 @@
 #include <memory>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "binding_helpers.hpp"
@@ -60,6 +61,15 @@ class ParamsClass {
     } else {
       cls_.def_readwrite(name, member, doc);
     }
+    fields_->emplace_back(name);
+    return *this;
+  }
+
+  /// A field whose Python form is not the member's own (a getter and a setter), listed
+  /// with the others (keywords, repr, to_dict, equality, pickling).
+  template <typename Getter, typename Setter>
+  ParamsClass& property(const char* name, Getter&& getter, Setter&& setter, const char* doc) {
+    cls_.def_property(name, std::forward<Getter>(getter), std::forward<Setter>(setter), doc);
     fields_->emplace_back(name);
     return *this;
   }

@@ -154,6 +154,9 @@ void for_each_log_series(F&& f) {
   f("body_rates", &SimulationLog::body_rates, "(N, 3) true body rates [rad/s]");
   f("controls", &SimulationLog::controls, "(N, 4) realised U1 [N], U2..U4 [N m]");
   f("rotor_speeds", &SimulationLog::rotor_speeds, "(N, 4) [rad/s]");
+  f("rotor_thrust", &SimulationLog::rotor_thrust,
+    "(N, 4) true thrust of each rotor over the step [N]: efficiency_i b omega_i^2 (a motor "
+    "fault shows here)");
   f("disturbance", &SimulationLog::disturbance,
     "(N, 6) true lumped disturbance [m/s^2 x3 world, rad/s^2 x3]");
   f("disturbance_estimate", &SimulationLog::disturbance_estimate,
@@ -219,6 +222,69 @@ void define_sim(py::module_& m) {
                 dob_mode);
 
 
+  auto event_kind = bind_string_enum<EventKind>(
+      m, "EventKind", "What a scheduled ScenarioEvent changes.",
+      {{"rotor_efficiency", EventKind::rotor_efficiency,
+        "rotor `rotor` keeps `efficiency` of its thrust and drag torque (a motor fault)"},
+       {"mass_change", EventKind::mass_change, "`mass_change` kg added to the true mass (payload)"},
+       {"wind_step", EventKind::wind_step, "the mean wind becomes `wind_velocity`"},
+       {"discrete_gust", EventKind::discrete_gust,
+        "MIL-F-8785C 1 - cosine gust of amplitude `gust_amplitude` over `gust_length`"},
+       {"sensor_dropout", EventKind::sensor_dropout, "`sensor` silent for `duration` seconds"}});
+  auto dropout_sensor = bind_string_enum<DropoutSensor>(
+      m, "DropoutSensor", "Which sensor a sensor_dropout event silences.",
+      {{"position", DropoutSensor::position,
+        "the position sensor: the estimator dead-reckons on the IMU"},
+       {"imu", DropoutSensor::imu, "the IMU: the estimator is not updated (its estimate held)"}});
+  auto event =
+      ParamsClass<ScenarioEvent>(
+          m, "ScenarioEvent",
+          "A timed change the loop applies at the first step k with k dt >= time: a rotor "
+          "fault, a payload change, a wind step, a MIL-F-8785C discrete gust or a sensor dropout "
+          "(cpp/include/quadrobust/sim/scenario_event.hpp). Fields the kind does not use must keep "
+          "their defaults. Build one with the factories: ScenarioEvent.rotor_fault(time, rotor, "
+          "efficiency), .mass(time, mass_change), .wind(time, wind_velocity), .gust(time, "
+          "amplitude, length), .dropout(time, duration, sensor).")
+          .field("kind", &ScenarioEvent::kind,
+                 "'rotor_efficiency', 'mass_change', 'wind_step', 'discrete_gust' or 'sensor_dropout'")
+          .field("time", &ScenarioEvent::time, "when it applies [s], >= 0 and < Scenario.duration")
+          .field("rotor", &ScenarioEvent::rotor, "rotor_efficiency: 0..3 (the mixer's numbering)")
+          .field("efficiency", &ScenarioEvent::efficiency,
+                 "rotor_efficiency: share of thrust and drag torque kept, in (0, 1]")
+          .field("mass_change", &ScenarioEvent::mass_change,
+                 "mass_change: kg added to the true mass (negative: a drop); the mass stays > 0")
+          .field("wind_velocity", &ScenarioEvent::wind_velocity, "wind_step: the new mean wind [m/s] (world)")
+          .field("gust_amplitude", &ScenarioEvent::gust_amplitude,
+                 "discrete_gust: V_m [m/s] (world), the wind the gust adds once built up")
+          .field("gust_length", &ScenarioEvent::gust_length,
+                 "discrete_gust: d_m [m] > 0, the distance over which it builds up (carried past at "
+                 "the Dryden advection speed)")
+          .field("sensor", &ScenarioEvent::sensor, "sensor_dropout: 'position' or 'imu'")
+          .field("duration", &ScenarioEvent::duration, "sensor_dropout: how long it is silent [s] > 0")
+          .finish()
+          .def_static("rotor_fault", &ScenarioEvent::rotor_fault, py::arg("time"), py::arg("rotor"),
+                      py::arg("efficiency"),
+                      "Rotor `rotor` (0..3) keeps `efficiency` in (0, 1] of its thrust and drag torque from `time`.")
+          .def_static("mass", &ScenarioEvent::mass, py::arg("time"), py::arg("mass_change"),
+                      "`mass_change` kg added to the true mass at `time` (negative: a payload drop).")
+          .def_static("wind", &ScenarioEvent::wind, py::arg("time"), py::arg("wind_velocity"),
+                      "The mean wind becomes `wind_velocity` [m/s] (world) at `time`.")
+          .def_static("gust", &ScenarioEvent::gust, py::arg("time"), py::arg("amplitude"), py::arg("length"),
+                      "A MIL-F-8785C discrete gust from `time`: amplitude V_m [m/s] (world vector), "
+                      "build-up length d_m [m].")
+          .def_static("dropout", &ScenarioEvent::dropout, py::arg("time"), py::arg("duration"),
+                      py::arg("sensor") = DropoutSensor::position,
+                      "`sensor` ('position' or 'imu') delivers nothing over [time, time + duration).");
+  enum_property(event, "kind", &ScenarioEvent::kind,
+                "'rotor_efficiency', 'mass_change', 'wind_step', 'discrete_gust' or 'sensor_dropout'",
+                event_kind);
+  enum_property(event, "sensor", &ScenarioEvent::sensor, "sensor_dropout: 'position' or 'imu'",
+                dropout_sensor);
+  m.def("discrete_gust_velocity", &discrete_gust_velocity, py::arg("gust"), py::arg("elapsed"),
+        py::arg("advection_speed"),
+        "The discrete gust's wind [m/s] `elapsed` seconds after it started, carried past at "
+        "`advection_speed` [m/s]: V_m/2 (1 - cos(pi x / d_m)) up to x = d_m, V_m beyond (x = V t).");
+
   auto scenario = ParamsClass<Scenario>(m, "Scenario",
                         "Everything one closed-loop run needs. Scenario.hover() and "
                         "Scenario.helix() are the thesis's section 8.2 presets (chapter 7 stack), "
@@ -243,6 +309,30 @@ void define_sim(py::module_& m) {
       .field("position_dob", &Scenario::position_dob, "DobSettings of the acceleration-based DOB")
       .field("attitude_dob", &Scenario::attitude_dob, "DobSettings of the velocity-based DOB")
       .field("reference", &Scenario::reference, "ReferenceParams")
+      .property(
+          "events",
+          // A tuple, not a list: pybind11 hands out a copy, so scenario.events.append(e) would
+          // change nothing without a word; assign the whole sequence instead.
+          [](const Scenario& s) { return py::tuple(py::cast(s.events)); },
+          [](Scenario& s, const py::object& value) {
+            if (py::isinstance<py::str>(value) || !py::isinstance<py::sequence>(value)) {
+              throw py::type_error("Scenario.events must be a list or tuple of ScenarioEvent, not " +
+                                   py::str(py::type::of(value).attr("__name__")).cast<std::string>());
+            }
+            std::vector<ScenarioEvent> events;
+            const py::sequence items = value.cast<py::sequence>();
+            for (std::size_t i = 0; i < items.size(); ++i) {
+              const py::object item = items[i];
+              if (!py::isinstance<ScenarioEvent>(item)) {
+                throw py::type_error("Scenario.events[" + std::to_string(i) + "] must be a ScenarioEvent, not " +
+                                     py::str(py::type::of(item).attr("__name__")).cast<std::string>());
+              }
+              events.push_back(item.cast<ScenarioEvent>());
+            }
+            s.events = std::move(events);
+          },
+          "scheduled ScenarioEvent's (a tuple; assign a list or tuple to change it): rotor faults, "
+          "payload changes, wind steps, discrete gusts, sensor dropouts, applied by the loop at their step")
       .field("duration", &Scenario::duration, "run length [s]")
       .field("dt", &Scenario::dt, "control period [s]")
       .field("substeps", &Scenario::substeps, "RK4 steps per control period")
@@ -265,6 +355,9 @@ void define_sim(py::module_& m) {
       .def_static("figure_eight", &Scenario::figure_eight,
                   "Ours: the hover preset flying the default figure-eight (lemniscate of Gerono, "
                   "half-width 2 m, one 20 s lap) under the same disturbances.")
+      .def_static("hover_motor_fault", &Scenario::hover_motor_fault,
+                  "Ours: the hover preset in which rotor 0 loses 30 % of its thrust and drag torque "
+                  "at t = 8 s (Scenario.events).")
       .def_static("helix_af", &Scenario::helix_af,
                   "Thesis section 8.1 helix preset: EKF + KF cascade, SLSQP reference angles, "
                   "nested loops with acceleration feedback (Tables 8.2-8.3).")

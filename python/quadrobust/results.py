@@ -34,6 +34,7 @@ _SERIES = {  # log field -> column names (with units) of to_dataframe()
     "body_rates": ("p_rad_s", "q_rad_s", "r_rad_s"),
     "controls": ("U1_N", "U2_Nm", "U3_Nm", "U4_Nm"),
     "rotor_speeds": ("omega1_rad_s", "omega2_rad_s", "omega3_rad_s", "omega4_rad_s"),
+    "rotor_thrust": ("T1_N", "T2_N", "T3_N", "T4_N"),
     "disturbance": ("D_X_m_s2", "D_Y_m_s2", "D_Z_m_s2", "D_phi_rad_s2", "D_theta_rad_s2",
                     "D_psi_rad_s2"),
     "disturbance_estimate": ("Dhat_X_m_s2", "Dhat_Y_m_s2", "Dhat_Z_m_s2", "Dhat_phi_rad_s2",

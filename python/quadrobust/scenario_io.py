@@ -318,8 +318,34 @@ def params_from_dict(cls, data, path: str | None = None, base=None):
             raise ValueError(f"{path}.{key}: {cls.__name__} has no field {key!r}; its fields: "
                              + ", ".join(names))
         where = f"{path}.{key}"
-        _assign(obj, key, _convert(getattr(obj, key), value, where), where)
+        element = _SEQUENCE_FIELDS.get((cls.__name__, key))
+        if element is not None:
+            converted = _params_list(getattr(_core, element), value, where)
+        else:
+            converted = _convert(getattr(obj, key), value, where)
+        _assign(obj, key, converted, where)
     return obj
+
+
+#: Fields holding a sequence of params objects: (class, field) -> element class. The
+#: element class cannot be read off an empty sequence, so it is named here.
+_SEQUENCE_FIELDS = {("Scenario", "events"): "ScenarioEvent"}
+
+
+def _params_list(cls, data, path: str) -> list:
+    """A list of ``cls`` from a list of field dicts, each validated, errors naming path[i]."""
+    if not isinstance(data, list):
+        raise ValueError(f"{path} ({_describe(data)}) must be a list of {cls.__name__} dicts")
+    items = []
+    for i, entry in enumerate(data):
+        where = f"{path}[{i}]"
+        item = params_from_dict(cls, entry, where)
+        try:
+            item.validate()
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+        items.append(item)
+    return items
 
 
 def periodic_from_dict(data, path: str = "PeriodicDisturbance") -> _core.PeriodicDisturbance:

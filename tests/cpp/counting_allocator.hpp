@@ -2,7 +2,8 @@
 // Counts the heap allocations of one test executable, so a test can assert that a
 // hot-loop call allocates nothing. Include it in exactly ONE source file of an area's
 // executable (the hook is program-wide; each area is its own executable, so the other
-// areas are unaffected).
+// areas are unaffected). Another file of the same executable reads the count with
+// `#define QUADROBUST_ALLOCATION_COUNT_ONLY` before the include (the counter, no hook).
 //
 // Normally the global operator new/delete are replaced with counting versions. Under
 // AddressSanitizer (QUADROBUST_SANITIZE=address) the sanitizer's allocator stays in
@@ -33,6 +34,8 @@ inline long allocation_count() { return g_allocations.load(std::memory_order_rel
 
 inline void count_allocation() { g_allocations.fetch_add(1, std::memory_order_relaxed); }
 }  // namespace quadrobust::testing
+
+#if !defined(QUADROBUST_ALLOCATION_COUNT_ONLY)
 
 #if defined(QUADROBUST_SANITIZER_OWNS_MALLOC)
 // Exported by the sanitizer runtimes (compiler-rt's sanitizer/allocator_interface.h, which
@@ -82,3 +85,4 @@ TEST(CountingAllocator, SeesAllocations) {
   delete[] v;
   EXPECT_GT(quadrobust::testing::allocation_count(), before);
 }
+#endif  // !QUADROBUST_ALLOCATION_COUNT_ONLY

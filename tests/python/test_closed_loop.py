@@ -14,7 +14,7 @@ import quadrobust as qr
 from quadrobust import _core
 
 SERIES = ["time", "position", "reference_position", "velocity", "reference_velocity", "euler",
-          "euler_reference", "body_rates", "controls", "rotor_speeds", "disturbance",
+          "euler_reference", "body_rates", "controls", "rotor_speeds", "rotor_thrust", "disturbance",
           "disturbance_estimate", "euler_accelerations", "euler_estimate", "euler_rate_estimate",
           "euler_acceleration_estimate", "gyro_bias_estimate", "attitude_covariance",
           "rate_covariance", "attitude_command", "allocation_iterations", "status"]

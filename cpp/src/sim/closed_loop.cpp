@@ -163,6 +163,22 @@ ClosedLoop::ClosedLoop(const Scenario& scenario, const InterruptPoll& interrupt)
   next_reference_ = ref0;
   command_ << 0.0, 0.0, yaw0, nominal_mass_ * gravity_;
 
+  // The event schedule: by step, then by position in Scenario.events (validate() checked
+  // each against the run). Everything a gust or dropout needs is reserved here.
+  event_order_.resize(sc.events.size());
+  for (std::size_t i = 0; i < sc.events.size(); ++i) event_order_[i] = i;
+  std::stable_sort(event_order_.begin(), event_order_.end(), [&](std::size_t a, std::size_t b) {
+    return sc.event_step(sc.events[a]) < sc.event_step(sc.events[b]);
+  });
+  event_steps_.reserve(sc.events.size());
+  std::size_t gusts = 0;
+  for (std::size_t i : event_order_) {
+    event_steps_.push_back(sc.event_step(sc.events[i]));
+    if (sc.events[i].kind == EventKind::discrete_gust) ++gusts;
+  }
+  active_gusts_.reserve(gusts);
+  if (!event_steps_.empty()) next_event_step_ = event_steps_.front();
+
   // The whole run's log, once: stepping never allocates.
   log_.allocate(sc.log_rows());
   log_.log_every = sc.log_every;
@@ -190,14 +206,23 @@ bool ClosedLoop::step_once(MuSource& source) {
     input_.wind_velocity = wind_mean_ + gust_scale_ * (input_.wind_velocity - sc.wind.mean_velocity);
     input_.wind_angular_velocity *= gust_scale_;
   }
+  for (const ActiveGust& gust : active_gusts_) {
+    input_.wind_velocity += discrete_gust_velocity(*gust.event, t - gust.event->time, gust.advection_speed);
+  }
   const Vector6d periodic_now = periodic_.value();  // grid point 2 S k
   const EulerTrig true_trig(x_.euler());  // shared by the derivative, IMU and truth terms
   const StateVector dx = plant_.derivative(x_.x, true_trig, input_, periodic_now);
   const ImuMeasurement imu_sample = imu_.sample(x_, dx, true_trig.rotation());
-  const Eigen::Vector3d measured_position = position_sensor_.sample(x_);
-  // 3. estimate
-  const StateEstimate& est = use_cascade_ ? cascade_->update(imu_sample, measured_position)
-                                          : pass_through_->update(x_, imu_sample, measured_position);
+  Eigen::Vector3d measured_position = position_sensor_.sample(x_);
+  // 3. estimate (a scheduled sensor dropout: the sensors keep sampling, so their streams
+  // stay aligned; the estimator gets its own position, or no update at all)
+  if (k < position_dropout_end_) {
+    measured_position = use_cascade_ ? cascade_->estimate().position : pass_through_->estimate().position;
+  }
+  const StateEstimate& est =
+      k < imu_dropout_end_ ? (use_cascade_ ? cascade_->estimate() : pass_through_->estimate())
+      : use_cascade_       ? cascade_->update(imu_sample, measured_position)
+                           : pass_through_->update(x_, imu_sample, measured_position);
   // 4. reference and the true lumped disturbances
   const PositionReference ref = next_reference_;
   const double yaw_reference = next_yaw_reference_;
@@ -304,6 +329,9 @@ bool ClosedLoop::step_once(MuSource& source) {
     log.body_rates.row(k_log) = x_.body_rates().transpose();
     log.controls.row(k_log) = applied_controls_.transpose();
     log.rotor_speeds.row(k_log) = mix.rotor_speeds.transpose();
+    log.rotor_thrust.row(k_log) =
+        (plant_.params().thrust_factor * x_.rotor_speeds().cwiseAbs2().cwiseProduct(input_.rotor_efficiency))
+            .transpose();
     log.disturbance.row(k_log) = true_disturbance.transpose();
     log.disturbance_estimate.row(k_log) = estimate.transpose();
     log.euler_accelerations.row(k_log) = true_euler_accelerations.transpose();
@@ -409,9 +437,10 @@ long ClosedLoop::advance(long n, MuSource& source, const InterruptPoll& interrup
   const auto start = std::chrono::steady_clock::now();
   const long first = k_;
   const long end = done_ ? k_ : k_ + std::min(n, n_ - k_);
-  // A scheduled event (fault, payload, wind step) would be applied here, at the top of
-  // the step it is due in, with the setters below.
   while (k_ < end) {
+    // A scheduled event applies at the top of the step it is due in (one comparison per
+    // step when none is due).
+    if (k_ == next_event_step_) apply_due_events();
     if (!step_once(source)) {
       done_ = true;
       break;
@@ -511,6 +540,10 @@ void ClosedLoop::require_not_done(const char* what) const {
 
 void ClosedLoop::set_parameter_error(const ParameterError& parameter_error) {
   require_not_done("set_parameter_error");
+  apply_parameter_error(parameter_error);
+}
+
+void ClosedLoop::apply_parameter_error(const ParameterError& parameter_error) {
   parameter_error.validate();
   const QuadrotorParams truth = parameter_error.apply(scenario_.nominal);
   truth.validate();
@@ -555,6 +588,58 @@ void ClosedLoop::set_rotor_efficiency(int rotor, double efficiency) {
     throw_invalid_field(kOwner, "efficiency", efficiency, "be within (0, 1]");
   }
   input_.rotor_efficiency(rotor) = efficiency;
+}
+
+void ClosedLoop::apply_due_events() {
+  const Scenario& sc = scenario_;
+  while (next_event_ < event_order_.size() && event_steps_[next_event_] <= k_) {
+    const std::size_t index = event_order_[next_event_];
+    const ScenarioEvent& e = sc.events[index];
+    switch (e.kind) {
+      case EventKind::rotor_efficiency:
+        input_.rotor_efficiency(e.rotor) = e.efficiency;
+        break;
+      case EventKind::mass_change: {
+        // Relative to the mass flying now (a setter may have changed it since validate()
+        // checked the schedule): a mass that is no longer flyable stops the step call with
+        // the event named, and the event stays due.
+        ParameterError error = parameter_error_;
+        error.mass_scale = (error.mass_scale * nominal_mass_ + e.mass_change) / nominal_mass_;
+        try {
+          if (!(error.mass_scale > 0.0)) {
+            throw_invalid_field("ParameterError", "mass_scale", error.mass_scale, "be > 0");
+          }
+          apply_parameter_error(error);
+        } catch (const std::invalid_argument& problem) {
+          throw std::invalid_argument(std::string(kOwner) + ": Scenario.events[" + std::to_string(index) +
+                                      "] (mass_change " + format_value(e.mass_change) + " kg at t = " +
+                                      format_value(e.time) + " s) cannot apply: " + problem.what());
+        }
+        break;
+      }
+      case EventKind::wind_step:
+        wind_mean_ = e.wind_velocity;
+        wind_modified_ = true;
+        break;
+      case EventKind::discrete_gust: {
+        // Frozen in the air and carried past at the Dryden advection speed of the mean wind
+        // blowing now (floored for calm air, as the gust model's).
+        const Eigen::Vector2d horizontal = wind_mean_.head<2>();
+        active_gusts_.push_back({&e, sc.wind.turbulence.advection_speed(horizontal.norm())});
+        break;
+      }
+      case EventKind::sensor_dropout: {
+        ScenarioEvent end = e;
+        end.time = e.time + e.duration;
+        const long end_step = sc.event_step(end);
+        long& until = e.sensor == DropoutSensor::imu ? imu_dropout_end_ : position_dropout_end_;
+        until = std::max(until, end_step);
+        break;
+      }
+    }
+    ++next_event_;
+  }
+  next_event_step_ = next_event_ < event_steps_.size() ? event_steps_[next_event_] : LONG_MAX;
 }
 
 void ClosedLoop::start_yaw_reference(const ReferenceParams& reference, double t) {

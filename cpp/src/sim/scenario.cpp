@@ -1,5 +1,6 @@
 #include "quadrobust/sim/scenario.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -184,6 +185,7 @@ void Scenario::validate() const {
   validate_dob("position_dob", position_dob, dt);
   validate_dob("attitude_dob", attitude_dob, dt);
   validate_flown_yaw(reference, "Scenario.reference");
+  validate_events();
   if (attitude_controller != AttitudeControllerKind::nested && reference_filter.pass_through) {
     throw std::invalid_argument(
         "Scenario.reference_filter.pass_through must be False with the sliding-mode attitude "
@@ -314,6 +316,74 @@ Scenario Scenario::helix() {
 
 // Figure-eight (ours): the hover preset flying the default lemniscate of Gerono about the
 // hover point, one 20 s lap (peak 0.89 m/s, 0.42 m/s^2; reference_trajectory.hpp).
+void Scenario::validate_events() const {
+  const double speed_of_sound = DrydenParams::kSpeedOfSound;
+  // The order the loop applies them in: by step, then by position in the list.
+  std::vector<std::size_t> order(events.size());
+  for (std::size_t i = 0; i < events.size(); ++i) {
+    const ScenarioEvent& e = events[i];
+    const std::string where = "events[" + std::to_string(i) + "]";
+    nested_rule(where.c_str(), [&] { e.validate(); });
+    if (!(e.time < duration)) {
+      throw std::invalid_argument(std::string(kOwner) + "." + where + ".time (" + format_value(e.time) +
+                                  ") must be < Scenario.duration (" + format_value(duration) +
+                                  " s): an event after the run's end never happens");
+    }
+    if (e.kind == EventKind::wind_step) {
+      nested_rule(where.c_str(), [&] {
+        WindParams check = wind;
+        check.mean_velocity = e.wind_velocity;
+        check.validate();
+      });
+    }
+    if (e.kind == EventKind::discrete_gust && !(e.gust_amplitude.norm() < speed_of_sound)) {
+      throw std::invalid_argument(std::string(kOwner) + "." + where + ".gust_amplitude (|V_m| = " +
+                                  format_value(e.gust_amplitude.norm()) +
+                                  " m/s) must be below the speed of sound (" + format_value(speed_of_sound) +
+                                  " m/s)");
+    }
+    order[i] = i;
+  }
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return event_step(events[a]) < event_step(events[b]); });
+  // Each mass change must leave a plant the loop can fly (positive mass within
+  // ParameterError's scale range, an integration step that stays stable).
+  ParameterError error = parameter_error;
+  for (std::size_t i : order) {
+    const ScenarioEvent& e = events[i];
+    if (e.kind != EventKind::mass_change) continue;
+    const std::string where = "events[" + std::to_string(i) + "].mass_change";
+    const double mass = error.mass_scale * nominal.mass + e.mass_change;
+    if (!(mass > 0.0)) {
+      throw std::invalid_argument(std::string(kOwner) + "." + where + " (" + format_value(e.mass_change) +
+                                  " kg) leaves a true mass of " + format_value(mass) +
+                                  " kg at t = " + format_value(e.time) + " s; it must stay > 0");
+    }
+    error.mass_scale = mass / nominal.mass;
+    nested_rule(where.c_str(), [&] {
+      error.validate();
+      const QuadrotorParams plant = error.apply(nominal);
+      plant.validate();
+      plant.validate_integration_step(dt / substeps);
+    });
+  }
+}
+
+long Scenario::event_step(const ScenarioEvent& event) const {
+  // As ClosedLoop::run_until: a time within 1e-6 dt of a step time is that step's.
+  const double k = std::ceil(event.time / dt - 1e-6);
+  return k <= 0.0 ? 0L : static_cast<long>(k);
+}
+
+// Ours: the hover preset with a motor fault (issue 13): 30 % of rotor 0's thrust and drag
+// torque lost at 8 s, after the metrics window's start-up transient (5 s), with 12 s left
+// to recover. The README's fault table reports how each DOB variant rides it out.
+Scenario Scenario::hover_motor_fault() {
+  Scenario s = hover();
+  s.events.push_back(ScenarioEvent::rotor_fault(8.0, 0, 0.7));
+  return s;
+}
+
 Scenario Scenario::figure_eight() {
   Scenario s = hover();
   s.reference.kind = ReferenceKind::lemniscate;

@@ -34,6 +34,7 @@ void for_each_series(SimulationLog& log, F&& f) {
   f(log.gyro_bias_estimate);
   f(log.controls);
   f(log.rotor_speeds);
+  f(log.rotor_thrust);
   f(log.disturbance);
   f(log.disturbance_estimate);
   f(log.attitude_covariance);

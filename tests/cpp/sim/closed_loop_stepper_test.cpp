@@ -27,6 +27,7 @@ void for_each_series(const SimulationLog& a, const SimulationLog& b, F&& f) {
   f("body_rates", a.body_rates, b.body_rates);
   f("controls", a.controls, b.controls);
   f("rotor_speeds", a.rotor_speeds, b.rotor_speeds);
+  f("rotor_thrust", a.rotor_thrust, b.rotor_thrust);
   f("disturbance", a.disturbance, b.disturbance);
   f("disturbance_estimate", a.disturbance_estimate, b.disturbance_estimate);
   f("euler_accelerations", a.euler_accelerations, b.euler_accelerations);

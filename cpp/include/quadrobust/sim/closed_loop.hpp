@@ -33,11 +33,14 @@
 // runs) or a caller's function (PositionControlHook, the slow path the Python binding
 // uses). Between steps the caller may change what a real experiment would change: the
 // parameter error (a payload), the wind, a rotor's efficiency (a motor fault), the
-// reference. A scheduled event (a later addition) is one of these setters applied by
-// the loop at the top of its step.
+// reference. A scheduled event (Scenario.events, scenario_event.hpp) is one of these
+// changes applied by the loop itself at the top of the step it is due in; a step without
+// a due event pays one comparison for them (two more for a sensor dropout's window and
+// one for an active discrete gust).
 
 #include <atomic>
 #include <chrono>
+#include <climits>
 #include <functional>
 #include <optional>
 #include <string>
@@ -164,6 +167,8 @@ class ClosedLoop {
   double gust_intensity() const { return gust_intensity_; }
   const ReferenceParams& reference_params() const { return reference_params_; }
   const Scenario& scenario() const { return scenario_; }
+  /// Scheduled events (Scenario.events) applied so far.
+  long events_applied() const { return static_cast<long>(next_event_); }
 
  private:
   /// The components advanced before mu is formed, saved so that a throwing hook undoes
@@ -181,6 +186,10 @@ class ClosedLoop {
   template <typename MuSource>
   bool step_once(MuSource& source);
   void finish_bookkeeping();
+  /// Applies the scheduled events due at step k_ (the top of the step), in their order.
+  void apply_due_events();
+  /// set_parameter_error without the caller check (also what a mass_change event runs).
+  void apply_parameter_error(const ParameterError& parameter_error);
 
   std::chrono::steady_clock::time_point construction_start_;  // first: times the validation too
   Scenario scenario_;  // the components below keep references into it (PeriodicSampler)
@@ -228,6 +237,19 @@ class ClosedLoop {
   PositionReference next_reference_;
   bool flies_reference_yaw_ = false;  // a sampled reference with yaw samples
   double next_yaw_reference_ = 0.0;  // psi* of the next step [rad]
+  // Scheduled events: indices into scenario_.events in the order they apply, and their steps.
+  std::vector<std::size_t> event_order_;
+  std::vector<long> event_steps_;
+  std::size_t next_event_ = 0;
+  long next_event_step_ = LONG_MAX;  ///< the step of the next due event (LONG_MAX: none)
+  /// A discrete gust that has started: its event and the advection speed it is carried at.
+  struct ActiveGust {
+    const ScenarioEvent* event;
+    double advection_speed;
+  };
+  std::vector<ActiveGust> active_gusts_;  ///< capacity reserved for every gust event
+  long position_dropout_end_ = 0;  ///< steps k below this have no position fix
+  long imu_dropout_end_ = 0;       ///< steps k below this have no IMU sample
   // The last step's outputs (properties between steps).
   StateEstimate last_estimate_;
   Vector6d true_disturbance_ = Vector6d::Zero();

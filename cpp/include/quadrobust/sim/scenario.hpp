@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "quadrobust/control/attitude_allocator.hpp"
 #include "quadrobust/control/nested_attitude_controller.hpp"
@@ -31,6 +32,7 @@
 #include "quadrobust/sensors/position_sensor.hpp"
 #include "quadrobust/sim/reference_trajectory.hpp"
 #include "quadrobust/sim/run_metrics.hpp"
+#include "quadrobust/sim/scenario_event.hpp"
 
 namespace quadrobust {
 
@@ -85,6 +87,10 @@ struct Scenario {
   DobSettings position_dob{};            ///< acceleration-based DOB (eq 7.9-7.11)
   DobSettings attitude_dob{};            ///< velocity-based DOB (eq 7.24-7.26)
   ReferenceParams reference{};
+  /// Timed changes applied by the loop at their step: rotor faults, payload changes, wind
+  /// steps, discrete gusts, sensor dropouts (scenario_event.hpp). Empty in every preset
+  /// but hover_motor_fault().
+  std::vector<ScenarioEvent> events;
   double duration = 20.0;                ///< [s] > 0, at most kMaxSteps steps
   double dt = 1e-3;                      ///< control period [s], in [kMinDt, kMaxDt]
   int substeps = 1;                      ///< RK4 steps per control period, 1 .. kMaxSubsteps
@@ -114,6 +120,8 @@ struct Scenario {
 
   /// Number of control steps, round(duration / dt).
   long steps() const;
+  /// The step an event applies at: the first k with k dt >= event.time (within 1e-6 dt).
+  long event_step(const ScenarioEvent& event) const;
 
   /// Thesis section 8.2.1: hover under gusts, eq 8.1/8.2, noise, biases, 15 % mass error.
   static Scenario hover();
@@ -122,9 +130,17 @@ struct Scenario {
   /// Ours (not in the thesis): the hover preset flying the default figure-eight
   /// (lemniscate of Gerono, half-width 2 m, one 20 s lap) under the same disturbances.
   static Scenario figure_eight();
+  /// Ours (not in the thesis): the hover preset in which rotor 0 (the mixer's first; the
+  /// thesis's rotor 1) loses 30 % of its thrust and drag torque at t = 8 s.
+  static Scenario hover_motor_fault();
   /// Thesis section 8.1 (Tables 8.2-8.3): the helix flown by the chapter 6 stack under
   /// gusts, noise, biases and 15 % mass error (no periodic disturbance).
   static Scenario helix_af();
+
+ private:
+  /// validate()'s rules for `events` (each event's own, its time within the run, every
+  /// mass change leaving a flyable plant).
+  void validate_events() const;
 };
 
 /// Position-loop PID gains from a bandwidth w [rad/s]: a triple closed-loop pole at -w

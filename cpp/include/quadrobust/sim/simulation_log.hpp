@@ -43,6 +43,9 @@ struct SimulationLog {
   LogSeries<3> body_rates{nullptr, 0, 3};          ///< (N, 3) [rad/s]
   LogSeries<4> controls{nullptr, 0, 4};            ///< (N, 4) realised U1 [N], U2..U4 [N m]
   LogSeries<4> rotor_speeds{nullptr, 0, 4};  ///< (N, 4) commanded (= realised with ideal motors) [rad/s]
+  /// (N, 4) true thrust of each rotor over the step [N]: efficiency_i b omega_i^2 with the
+  /// plant's b and its rotor speeds at t_k (a motor fault shows here, not in rotor_speeds).
+  LogSeries<4> rotor_thrust{nullptr, 0, 4};
   LogSeries<6> disturbance{nullptr, 0, 6};   ///< (N, 6) true lumped disturbance [m/s^2 x3, rad/s^2 x3]
   LogSeries<6> disturbance_estimate{nullptr, 0, 6};  ///< (N, 6) what the control law fed forward
   LogSeries<3> euler_accelerations{nullptr, 0, 3};   ///< (N, 3) true Euler accelerations [rad/s^2]

@@ -1,9 +1,11 @@
 // Bindings for cpp/include/quadrobust/sim (and the observers and estimator it
 // composes): Scenario, simulate, ClosedLoop, SimulationLog, metrics (references: reference.cpp).
 #include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <memory>
 #include <optional>
 #include <type_traits>
@@ -222,6 +224,45 @@ void define_sim(py::module_& m) {
                 dob_mode);
 
 
+  ParamsClass<SampledDisturbanceParams> sampled(
+      m, "SampledDisturbanceParams",
+      "The user's six-channel disturbance series, added to the periodic one at every RK4 stage "
+      "time: forces as accelerations (world, m/s^2) x3, angular accelerations (rad/s^2) x3, "
+      "linear between samples, zero outside them; no samples: none.");
+  sampled.field("time", &SampledDisturbanceParams::time, "sample times [s]: none, or N >= 2 strictly increasing")
+      .field("values", &SampledDisturbanceParams::values, "samples (N, 6)")
+      .finish();
+  sampled.cls().def_property(
+      "values",
+      [](const SampledDisturbanceParams& p) {
+        Eigen::VectorXd flat(6 * p.values.rows());
+        for (Eigen::Index i = 0; i < p.values.rows(); ++i) flat.segment<6>(6 * i) = p.values.row(i).transpose();
+        return flat;
+      },
+      [](SampledDisturbanceParams& p, const py::object& value) {
+        using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+        Array a = Array::ensure(value);
+        if (!a) throw py::type_error("SampledDisturbanceParams.values must be an array of numbers");
+        const bool flat = a.ndim() == 1 && a.shape(0) % 6 == 0;
+        const bool table = a.ndim() == 2 && a.shape(1) == 6;
+        if (!flat && !table) {
+          throw py::value_error("SampledDisturbanceParams.values must have shape (N, 6) or (6N,) (columns "
+                                "D_X, D_Y, D_Z [m/s^2], D_phi, D_theta, D_psi [rad/s^2])");
+        }
+        const Eigen::Index rows = static_cast<Eigen::Index>(a.size() / 6);
+        p.values.resize(rows, 6);
+        std::copy(a.data(), a.data() + a.size(), p.values.data());  // both row-major
+      },
+      "samples [m/s^2 x3 world, rad/s^2 x3]: set (N, 6) or flat (6N,), read back flat (6N,) "
+      "row-major (reshape(-1, 6)); one row per time");
+
+  py::class_<SampledDisturbance>(m, "SampledDisturbance",
+                                 "Evaluates a SampledDisturbanceParams series: linear between samples, zero "
+                                 "outside them (what the closed loop adds at every RK4 stage time).")
+      .def(py::init<const SampledDisturbanceParams&>(), py::arg("params"))
+      .def("at", &SampledDisturbance::at, py::arg("t"), "(6,) D(t) [m/s^2 x3 world, rad/s^2 x3]")
+      .def_property_readonly("params", &SampledDisturbance::params, "the samples");
+
   auto event_kind = bind_string_enum<EventKind>(
       m, "EventKind", "What a scheduled ScenarioEvent changes.",
       {{"rotor_efficiency", EventKind::rotor_efficiency,
@@ -293,6 +334,8 @@ void define_sim(py::module_& m) {
       .field("parameter_error", &Scenario::parameter_error, "plant = parameter_error.apply(nominal)")
       .field("wind", &Scenario::wind, "WindParams: mean wind + Dryden gusts")
       .field("periodic", &Scenario::periodic, "PeriodicDisturbance D(t) (eq 8.1/8.2 in the presets)")
+      .field("sampled_disturbance", &Scenario::sampled_disturbance,
+             "SampledDisturbanceParams: the user's own six-channel series added to D(t) (empty: none)")
       .field("imu", &Scenario::imu, "ImuParams")
       .field("position_sensor", &Scenario::position_sensor, "PositionSensorParams")
       .field("estimator_kind", &Scenario::estimator_kind, "'pass_through' or 'cascade'")
@@ -601,6 +644,8 @@ void define_sim(py::module_& m) {
       .def_property_readonly("wind_mean", [](const ClosedLoop& l) { return Eigen::Vector3d(l.wind_mean()); },
                              "(3,) mean wind now [m/s]")
       .def_property_readonly("gust_intensity", &ClosedLoop::gust_intensity, "W20 of the gusts now [m/s]")
+      .def_property_readonly("events_applied", &ClosedLoop::events_applied,
+                             "how many of the scenario's scheduled events (Scenario.events) have applied")
       .def_property_readonly("reference_params", [](const ClosedLoop& l) { return l.reference_params(); },
                              "the ReferenceParams flown now (a copy)")
       .def_property_readonly("scenario", [](const ClosedLoop& l) { return l.scenario(); },

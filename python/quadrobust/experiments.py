@@ -63,7 +63,7 @@ _LABELS = {"x": "e_X m", "y": "e_Y m", "z": "e_Z m",
 
 
 #: Preset names accepted by :func:`preset` and ``quadrobust run``.
-PRESETS = ("hover", "helix", "helix_af", "figure_eight")
+PRESETS = ("hover", "helix", "helix_af", "figure_eight", "hover_motor_fault")
 
 #: Attitude stacks accepted by :func:`configure_stack` and ``quadrobust run --attitude``.
 ATTITUDE_VARIANTS = ("nested-af", "nested", "smc")
@@ -103,7 +103,9 @@ def preset(name: str) -> _core.Scenario:
         reference angles, sliding-mode attitude control, both DOBs, eq 8.1/8.2 periodic
         disturbances); ``helix_af`` is section 8.1 (chapter 6 stack: EKF + KF cascade,
         SLSQP reference angles, nested loops with acceleration feedback, Dryden gusts
-        only); ``figure_eight`` is ours, the hover preset flying the default lemniscate.
+        only); ``figure_eight`` is ours, the hover preset flying the default lemniscate;
+        ``hover_motor_fault`` is ours, the hover preset with rotor 0 losing 30 % of its
+        thrust at t = 8 s (``Scenario.events``).
 
     Returns
     -------
@@ -117,6 +119,8 @@ def preset(name: str) -> _core.Scenario:
         return _core.Scenario.helix_af()
     if name == "figure_eight":
         return _core.Scenario.figure_eight()
+    if name == "hover_motor_fault":
+        return _core.Scenario.hover_motor_fault()
     raise ValueError(f"preset ({name!r}) must be one of {', '.join(PRESETS)}")
 
 
@@ -723,3 +727,83 @@ def regime_map(preset_name: str = "hover", cutoffs: Iterable[float] = (5.0, 10.0
     frame["ratio_to_oracle"] = [r.rms_x / oracle[(r.cutoff, r.position_bandwidth)]
                                 for r in frame.itertuples()]
     return frame
+
+
+# ---- riding out a fault (Scenario.events) ---------------------------------------------
+
+def fault_response(log: _core.SimulationLog, fault_time: float, settle_from: float = 5.0) -> dict:
+    """How a run rides out a fault at ``fault_time`` [s], from its position error norm
+    |e| = |p_ref - p| [m]:
+
+    - ``peak_m``: max |e| after the fault;
+    - ``rms_m``: RMS |e| from the fault to the end;
+    - ``before_max_m``: max |e| over [settle_from, fault_time), the run's own envelope
+      before the fault;
+    - ``recovery_s``: time from the fault until |e| is back within that envelope for
+      good (the last sample above it, minus the fault time; 0 if it never left it;
+      ``inf`` if it was still outside at the end, or the run diverged).
+
+    Needs a log with series (every step or decimated) covering the fault.
+    """
+    t = np.asarray(log.time)
+    if t.size == 0:
+        raise ValueError("fault_response: the log keeps no series (Scenario.log_series False)")
+    if not settle_from < fault_time:
+        raise ValueError(f"settle_from ({settle_from:g} s) must be before fault_time ({fault_time:g} s)")
+    e = np.linalg.norm(np.asarray(log.reference_position) - np.asarray(log.position), axis=1)
+    before = e[(t >= settle_from) & (t < fault_time)]
+    after = t >= fault_time
+    if before.size == 0 or not after.any():
+        raise ValueError(f"fault_response: the log ({t[0]:g}-{t[-1]:g} s) does not cover "
+                         f"[{settle_from:g}, {fault_time:g}) s and the time after the fault")
+    envelope = float(before.max())
+    out = {"before_max_m": envelope, "peak_m": float(e[after].max()),
+           "rms_m": float(np.sqrt(np.mean(e[after] ** 2))), "diverged": bool(log.diverged)}
+    outside = np.flatnonzero(after & (e > envelope))
+    if log.diverged or (outside.size and outside[-1] == t.size - 1):
+        out["recovery_s"] = math.inf
+    else:
+        out["recovery_s"] = float(t[outside[-1]] - fault_time) if outside.size else 0.0
+    return out
+
+
+def fault_table(seeds: Iterable[int] = DEFAULT_SEEDS, variants: Iterable[str] = DOB_VARIANTS,
+                preset_name: str = "hover_motor_fault", duration: float | None = None,
+                workers: int | None = None):
+    """Each DOB variant (:func:`configure`) on a preset with one scheduled fault
+    (default ``hover_motor_fault``): :func:`fault_response` per seed, then the mean and
+    standard deviation over the seeds that did not diverge, and the number that did.
+    Returns a pandas DataFrame, one row per variant.
+    """
+    import pandas as pd
+
+    seeds, variants = list(seeds), list(variants)
+    base = preset(preset_name)
+    if duration is not None:
+        base.duration = duration
+    if len(base.events) == 0:
+        raise ValueError(f"fault_table: preset {preset_name!r} schedules no event")
+    fault_time = min(e.time for e in base.events)
+    jobs, keys = [], []
+    for v in variants:
+        s = configure(base, v)
+        for seed in seeds:
+            keys.append(v)
+            jobs.append(with_seed(s, seed))
+
+    def one(scenario):
+        return fault_response(_core.simulate(scenario), fault_time)
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        results = list(pool.map(one, jobs))
+    rows = []
+    for v in variants:
+        runs = [r for k, r in zip(keys, results) if k == v]
+        ok = [r for r in runs if not r["diverged"]]
+        row = {"variant": v, "runs": len(runs), "diverged": len(runs) - len(ok)}
+        for name in ("before_max_m", "peak_m", "rms_m", "recovery_s"):
+            values = np.array([r[name] for r in ok], dtype=float)
+            row[name] = float(values.mean()) if values.size else math.nan
+            row[name + "_std"] = float(values.std()) if values.size else math.nan
+        rows.append(row)
+    return pd.DataFrame(rows)

@@ -65,7 +65,7 @@ __all__ = ["plot_position", "plot_position_error", "plot_error_distribution",
            "variant_label", "minmax_decimate", "minmax_envelope", "ENVELOPE_BINS",
            "ZOOM_SECONDS", "FIGURE_NAMES", "injected_disturbance", "plot_injected_disturbance",
            "save_injected", "INJECTED_FIGURE_NAMES", "covariance_ellipse", "CHI2_2DOF_95",
-           "periodic_periods", "save_figure"]
+           "periodic_periods", "save_figure", "plot_rotor_thrust", "event_label"]
 
 _AXES = ("X", "Y", "Z")
 _ANGLES = ("roll phi", "pitch theta", "yaw psi")
@@ -355,6 +355,56 @@ def _shade_before_metrics(axes, runs, window, window_start):
     return _metrics_window_patch(start)
 
 
+_EVENT_STYLE = dict(color="0.25", lw=0.9, ls=(0, (4, 2)), zorder=1.5)
+
+
+def event_label(event) -> str:
+    """A short description of a ScenarioEvent for a figure ("rotor 0 at 70 %")."""
+    kind = event.kind.name
+    if kind == "rotor_efficiency":
+        return f"rotor {event.rotor} at {100 * event.efficiency:.0f} %"
+    if kind == "mass_change":
+        return f"{'+' if event.mass_change > 0 else ''}{event.mass_change:g} kg"
+    if kind == "wind_step":
+        return "wind [" + ", ".join(f"{v:g}" for v in np.asarray(event.wind_velocity)) + "] m/s"
+    if kind == "discrete_gust":
+        return f"gust {np.linalg.norm(np.asarray(event.gust_amplitude)):.3g} m/s over {event.gust_length:g} m"
+    return f"{event.sensor.name} dropout {event.duration:g} s"
+
+
+def _mark_events(axes, runs, window):
+    """Dashed vertical lines at the scheduled events of the runs' scenarios (a dropout also
+    shades its interval), labelled on the top axis; returns the legend proxy (or None)."""
+    from matplotlib.lines import Line2D
+
+    seen = {}
+    for r in runs:
+        scenario = getattr(r, "scenario", None)
+        for e in getattr(scenario, "events", ()):
+            seen.setdefault((e.time, event_label(e)), e)
+    if not seen:
+        return None
+    lo, hi = (-np.inf, np.inf) if window is None else window
+    shown = [(t, text, e) for (t, text), e in sorted(seen.items(), key=lambda kv: kv[0][0])
+             if lo <= t <= hi]
+    for ax in axes:
+        for t, _, e in shown:
+            ax.axvline(t, **_EVENT_STYLE)
+            if e.kind.name == "sensor_dropout":
+                ax.axvspan(t, min(t + e.duration, hi), color="0.5", alpha=0.12, lw=0, zorder=1)
+    for i, (t, text, _) in enumerate(shown):
+        axes[0].annotate(text, xy=(t, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2 - 9 * (i % 3)),
+                         textcoords="offset points", va="top", ha="left", fontsize=7, color="0.2")
+    return Line2D([], [], label="scheduled event (Scenario.events)", **_EVENT_STYLE)
+
+
+def _time_marks(axes, runs, window, window_start) -> list:
+    """What every time-series figure marks: the time before the metrics window (shaded)
+    and the scheduled events; returns their legend proxies."""
+    marks = [_shade_before_metrics(axes, runs, window, window_start), _mark_events(axes, runs, window)]
+    return [m for m in marks if m is not None]
+
+
 def _max_ticks(n):
     from matplotlib.ticker import MaxNLocator
 
@@ -391,9 +441,9 @@ def plot_position(runs, labels: Sequence[str] | None = None, *, window=None, fig
             _trace(ax, t, np.asarray(runs[0].reference_position)[m, k], label="reference",
                    **_REFERENCE)
         ax.set_ylabel(f"{_AXES[k]} [m]")
-    patch = _shade_before_metrics(axes, runs, window, window_start)
+    marks = _time_marks(axes, runs, window, window_start)
     axes[-1].set_xlabel("time [s]")
-    _figure_legend(fig, axes, [patch] if patch else ())
+    _figure_legend(fig, axes, marks)
     axes[0].set_title("position")
     return fig
 
@@ -421,9 +471,9 @@ def plot_position_error(runs, labels: Sequence[str] | None = None, *, window=Non
             _trace(ax, t, e, color=f"C{i}", lw=1.0, label=text)
         ax.axhline(0.0, **_REFERENCE)
         ax.set_ylabel(f"e_{_AXES[k]} [m]")
-    patch = _shade_before_metrics(axes, runs, window, window_start)
+    marks = _time_marks(axes, runs, window, window_start)
     axes[-1].set_xlabel("time [s]")
-    _figure_legend(fig, axes, [patch] if patch else (), ncols=1 if len(runs) > 1 else 2)
+    _figure_legend(fig, axes, marks, ncols=1 if len(runs) > 1 else 2)
     axes[0].set_title("position error (reference - truth)")
     return fig
 
@@ -538,9 +588,9 @@ def plot_attitude(runs, labels: Sequence[str] | None = None, *, window=None, fig
         _with_truth(ax, runs, labels, window, k, "euler", "euler_reference",
                     scale=180.0 / np.pi)
         ax.set_ylabel(f"{_ANGLES[k]} [deg]")
-    patch = _shade_before_metrics(axes, runs, window, window_start)
+    marks = _time_marks(axes, runs, window, window_start)
     axes[-1].set_xlabel("time [s]")
-    _figure_legend(fig, axes, [patch] if patch else (), ncols=2 if len(runs) > 1 else 3)
+    _figure_legend(fig, axes, marks, ncols=2 if len(runs) > 1 else 3)
     axes[0].set_title("attitude")
     return fig
 
@@ -807,7 +857,7 @@ def plot_disturbance(runs, labels: Sequence[str] | None = None, *, window=None, 
         if zooms[k] is not None:
             zooms[k].set_xlim(*zwin)
             zooms[k].set_ylabel(unit)
-    patch = _shade_before_metrics(overview, runs, window, window_start)
+    marks = _time_marks(overview, runs, window, window_start)
     for k in (2, 5):
         overview[k].set_xlabel("time [s]")
         if zooms[k] is not None:
@@ -819,7 +869,7 @@ def plot_disturbance(runs, labels: Sequence[str] | None = None, *, window=None, 
             for artist in list(ax.lines) + list(ax.collections):
                 if artist.get_label() == labels[0]:
                     artist.set_label(f"{labels[0]} estimate")
-    _figure_legend(fig, panels, [patch] if patch else (), ncols=3)
+    _figure_legend(fig, panels, marks, ncols=3)
     overview[0].set_title("position channels: true vs fed forward (DOB estimate)")
     none_attitude = all(_without_observer(r, "attitude_dob") for r in runs)
     overview[3].set_title("attitude channels" + (": no attitude DOB, true only"
@@ -853,14 +903,33 @@ def plot_controls(runs, labels: Sequence[str] | None = None, *, window=None, zoo
         if zooms[k] is not None:
             zooms[k].set_xlim(*zoom)
             zooms[k].set_ylabel(f"{name} [{unit}]")
-    patch = _shade_before_metrics(overview, runs, window, window_start)
+    marks = _time_marks(overview, runs, window, window_start)
     overview[-1].set_xlabel("time [s]")
     if zooms[-1] is not None:
         zooms[-1].set_xlabel("time [s] (zoom)")
         zooms[0].set_title(f"zoom {zoom[0]:.2f}-{zoom[1]:.2f} s")
     _figure_legend(fig, overview + [z for z in zooms if z is not None],
-                   [patch] if patch else ())
+                   marks)
     overview[0].set_title("control efforts (realised)")
+    return fig
+
+
+def plot_rotor_thrust(runs, labels: Sequence[str] | None = None, *, window=None, fig=None,
+                      axes=None, window_start=None):
+    """The true thrust of each rotor [N] against time [s] (``log.rotor_thrust``:
+    efficiency b omega^2, so a motor fault shows where it happens, unlike the commanded
+    speeds), with the scheduled events (Scenario.events) marked. ``axes``: 4 axes."""
+    runs, labels = _runs(runs, labels)
+    fig, axes = _axes(fig, axes, 4, 4, 1, _FIGSIZE["rotor_thrust"])
+    for k, ax in enumerate(axes):
+        for i, (r, lab) in enumerate(zip(runs, labels)):
+            t, m = _window(r, window)
+            _trace(ax, t, np.asarray(r.rotor_thrust)[m, k], color=f"C{i}", lw=1.0, label=lab)
+        ax.set_ylabel(f"T{k} [N]")
+    marks = _time_marks(axes, runs, window, window_start)
+    axes[-1].set_xlabel("time [s]")
+    _figure_legend(fig, axes, marks)
+    axes[0].set_title("rotor thrust (true: efficiency x b omega^2)")
     return fig
 
 
@@ -1201,7 +1270,7 @@ _FIGSIZE = {"position": (8.0, 7.5), "position_error": (8.0, 7.5),
             "error_distribution": (9.0, 7.5), "trajectory_3d": (7.0, 6.5),
             "attitude": (8.0, 7.5), "disturbance": (15.0, 8.5), "controls": (11.0, 9.0),
             "hover_scatter": (7.0, 7.5), "injected_position": (11.0, 7.5),
-            "injected_attitude": (11.0, 7.5)}
+            "injected_attitude": (11.0, 7.5), "rotor_thrust": (8.0, 8.5)}
 
 # save_all's margins [in] where the defaults of _fixed_layout do not fit
 _MARGINS = {"error_distribution": {"hgap": 0.75, "wgap": 0.95, "top": 0.55},

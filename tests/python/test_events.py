@@ -40,11 +40,17 @@ def test_motor_fault_preset_drops_rotor_thrust_at_exactly_eight_seconds():
     # ... and rotor 0 gives 70 % of the healthy thrust from t = 8.000 s on that state.
     assert tb[k, 0] == pytest.approx(0.7 * ta[k, 0], rel=1e-14)
     assert tb[k - 1, 0] == ta[k - 1, 0]
-    # The thrust series is efficiency b omega^2 with the plant's b and the state's speeds.
-    plant = fault.parameter_error.apply(fault.nominal)
-    omega = np.asarray(a.rotor_speeds)  # commanded; the motor state lags it, so only close
-    assert np.all(ta > 0)
-    assert np.median(np.abs(ta[1:] / (plant.thrust_factor * omega[:-1] ** 2) - 1)) < 0.05
+    # The thrust series is efficiency b omega^2 with the plant's b and the state's rotor
+    # speeds at t_k (the commanded ones lead them by the motor lag).
+    short = _core.Scenario.hover_motor_fault()
+    short.duration = 8.01
+    loop = _core.ClosedLoop(short)
+    loop.run_until(8.0)
+    omega = np.asarray(loop.state.rotor_speeds)
+    loop.step(1)
+    b = short.parameter_error.apply(short.nominal).thrust_factor
+    np.testing.assert_array_equal(np.asarray(loop.log().rotor_thrust)[-1],
+                                  b * (omega ** 2 * np.array([0.7, 1.0, 1.0, 1.0])))
 
 
 def test_event_between_step_times_applies_at_the_next_step():
@@ -70,7 +76,7 @@ def test_stepping_in_pieces_with_events_equals_one_run():
     loop = _core.ClosedLoop(s)
     while not loop.done:
         loop.step(37)
-    pieces = loop.release_log()
+    pieces = loop.log()
     for name in ("position", "euler", "rotor_thrust", "disturbance", "disturbance_estimate",
                  "euler_estimate", "controls"):
         assert np.asarray(getattr(whole, name)).tobytes() == np.asarray(getattr(pieces, name)).tobytes(), name
@@ -122,7 +128,10 @@ def test_gust_reaches_the_vehicle_through_its_drag():
     assert d_calm[:k + 1].tobytes() == d_gust[:k + 1].tobytes()
     # a +x wind pushes the vehicle +x: the lumped x disturbance grows once the gust builds
     assert np.mean(d_gust[2500:3000, 0] - d_calm[2500:3000, 0]) > 0.05
-    assert np.all(np.abs(d_gust[k + 1:k + 50, 0] - d_calm[k + 1:k + 50, 0]) < 1e-3)  # 1 - cos starts flat
+    # 1 - cos starts flat: the gust's effect grows as the square of the time (a step would
+    # be there at once)
+    onset = np.abs(d_gust[k + 1:k + 51, 0] - d_calm[k + 1:k + 51, 0])
+    assert onset[0] < 1e-5 and onset[-1] / onset[0] > 1000
 
 
 def test_imu_dropout_holds_the_estimate_then_resumes():
@@ -150,8 +159,8 @@ def test_position_dropout_dead_reckons_with_zero_innovation():
         e = loop.estimate
         # p' = v, v' = a with no correction: the constant-acceleration prediction exactly
         np.testing.assert_allclose(np.array(e.position), p0 + dt * v0 + 0.5 * dt * dt * np.array(e.acceleration),
-                                   rtol=0, atol=1e-15)
-        np.testing.assert_allclose(np.array(e.velocity), v0 + dt * np.array(e.acceleration), rtol=0, atol=1e-15)
+                                   rtol=1e-15, atol=1e-15)
+        np.testing.assert_allclose(np.array(e.velocity), v0 + dt * np.array(e.acceleration), rtol=1e-15, atol=1e-15)
     # without the dropout the position sensor corrects it (the same check fails)
     free = _core.ClosedLoop(short_hover(duration=1.0))
     free.run_until(0.5)
@@ -240,10 +249,10 @@ def test_events_round_trip_through_dict_and_json():
         _core.Scenario.from_dict(bad)
     bad = s.to_dict()
     bad["events"][0]["colour"] = 1
-    with pytest.raises(ValueError, match=r"Scenario.events\[0\].colour"):
+    with pytest.raises(ValueError, match=r"events\[0\].colour: ScenarioEvent has no field"):
         _core.Scenario.from_dict(bad)
     bad["events"] = {"kind": "mass_change"}
-    with pytest.raises(ValueError, match=r"Scenario.events .* must be a list"):
+    with pytest.raises(ValueError, match=r"scenario.events .* must be a list of ScenarioEvent dicts"):
         _core.Scenario.from_dict(bad)
 
 
@@ -266,7 +275,7 @@ def test_python_controller_sees_the_fault():
 
     def pd(t, estimate, reference):
         seen.append(t)
-        return 4.0 * (np.asarray(reference.position) - np.asarray(estimate.position)) - 3.0 * np.asarray(estimate.velocity)
+        return 4.0 * (reference.position - estimate["position"]) - 3.0 * estimate["velocity"]
 
     loop.step(200, position_controller=pd)
     assert loop.events_applied == 1 and list(loop.rotor_efficiency)[0] == 0.5

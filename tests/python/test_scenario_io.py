@@ -83,6 +83,16 @@ def _everything_changed() -> dict:
     # empty defaults (the times and positions are perturbed above; 2 samples)
     d["reference"].update(kind="sampled", sample_velocity=[0.5, -0.2, 0.1, 0.4, 0.0, -0.3],
                           sample_acceleration=[0.0, 0.1, 0.2, -0.1, 0.3, 0.0], sample_yaw=[0.1, 0.3])
+    # the user's disturbance series and a schedule of events (both empty by default)
+    d["sampled_disturbance"] = {"time": [0.0, 0.5, 2.0], "values": [0.1 * i for i in range(18)]}
+    d["events"] = [qr.ScenarioEvent.gust(0.5, [1.0, 0.0, 0.5], 3.0).to_dict()
+                   | {"wind_velocity": [0.0, 0.0, 0.0]},
+                   qr.ScenarioEvent.dropout(0.2, 0.1, "imu").to_dict()]
+    for event in d["events"]:
+        event["kind"] = event["kind"].name
+        event["sensor"] = event["sensor"].name
+        for key in ("wind_velocity", "gust_amplitude"):
+            event[key] = list(event[key])
     return d
 
 

@@ -129,6 +129,7 @@ ClosedLoop::ClosedLoop(const Scenario& scenario, const InterruptPoll& interrupt)
     // skips them (their own noise streams, so accel and gyro are bit-identical).
     imu_.set_magnetic_outputs(false);
   }
+  if (!sc.sampled_disturbance.empty()) sampled_.emplace(sc.sampled_disturbance);
   if (sc.allocation.method != AllocationMethod::analytical) allocator_.emplace(sc.allocation, dt_);
   if (use_nested_) {
     nested_.emplace(sc.nested_attitude, dt_);
@@ -209,7 +210,8 @@ bool ClosedLoop::step_once(MuSource& source) {
   for (const ActiveGust& gust : active_gusts_) {
     input_.wind_velocity += discrete_gust_velocity(*gust.event, t - gust.event->time, gust.advection_speed);
   }
-  const Vector6d periodic_now = periodic_.value();  // grid point 2 S k
+  Vector6d periodic_now = periodic_.value();  // grid point 2 S k
+  if (sampled_) periodic_now += sampled_->at(t);  // the user's series joins D(t)
   const EulerTrig true_trig(x_.euler());  // shared by the derivative, IMU and truth terms
   const StateVector dx = plant_.derivative(x_.x, true_trig, input_, periodic_now);
   const ImuMeasurement imu_sample = imu_.sample(x_, dx, true_trig.rotation());
@@ -371,6 +373,14 @@ bool ClosedLoop::step_once(MuSource& source) {
     stage_disturbance_[0] = periodic_now;
     for (int j = 1; j <= 2 * substeps; ++j) {
       stage_disturbance_[static_cast<std::size_t>(j)] = periodic_.advance();
+    }
+  }
+  if (sampled_) {
+    stage_disturbance_[0] = periodic_now;
+    for (int j = 1; j <= 2 * substeps; ++j) {
+      Vector6d& stage = stage_disturbance_[static_cast<std::size_t>(j)];
+      if (periodic_constant_) stage = periodic_.value();
+      stage += sampled_->at(t + j * half_stage_);
     }
   }
   const double half_stage = half_stage_;

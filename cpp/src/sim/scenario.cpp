@@ -170,6 +170,7 @@ void Scenario::validate() const {
     plant.validate_integration_step(dt / substeps);
   });
   nested_rule("periodic", [&] { periodic.validate_sampling(dt / (2.0 * substeps)); });
+  nested_rule("sampled_disturbance", [&] { sampled_disturbance.validate(); });
   nested_rule("position_control", [&] { position_control.validate_sampling(dt); });
   nested_rule("reference_filter", [&] { reference_filter.validate_sampling(dt); });
   if (estimator_kind == EstimatorKind::cascade) {

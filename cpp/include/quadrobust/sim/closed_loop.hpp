@@ -50,6 +50,7 @@
 #include "quadrobust/control/nested_attitude_controller.hpp"
 #include "quadrobust/control/sliding_mode_attitude.hpp"
 #include "quadrobust/environment/periodic_sampler.hpp"
+#include "quadrobust/environment/sampled_disturbance.hpp"
 #include "quadrobust/estimation/cascade_estimator.hpp"
 #include "quadrobust/model/quadrotor.hpp"
 #include "quadrobust/observers/acceleration_dob.hpp"
@@ -227,6 +228,7 @@ class ClosedLoop {
   std::optional<VelocityDob> attitude_dob_;
   PeriodicSampler periodic_;
   bool periodic_constant_;  ///< without harmonic series D(t) is its constant offset: no grid
+  std::optional<SampledDisturbance> sampled_;  ///< Scenario.sampled_disturbance, when given
   double half_stage_;       ///< RK4 stage spacing dt / (2 substeps)
   std::vector<Vector6d> stage_disturbance_;
   // What one step hands the next.

@@ -23,6 +23,7 @@
 #include "quadrobust/control/reference_angle_filter.hpp"
 #include "quadrobust/control/sliding_mode_attitude.hpp"
 #include "quadrobust/environment/periodic_disturbance.hpp"
+#include "quadrobust/environment/sampled_disturbance.hpp"
 #include "quadrobust/environment/wind_field.hpp"
 #include "quadrobust/estimation/cascade_estimator.hpp"
 #include "quadrobust/estimation/pass_through_estimator.hpp"
@@ -70,6 +71,9 @@ struct Scenario {
   ParameterError parameter_error{};      ///< plant = parameter_error.apply(nominal)
   WindParams wind{};                     ///< mean wind + Dryden gusts
   PeriodicDisturbance periodic{};        ///< D(t) added at the RK4 stage times
+  /// The user's own six-channel series, added to `periodic` at the RK4 stage times
+  /// (linear between samples, zero outside them; empty: none).
+  SampledDisturbanceParams sampled_disturbance{};
   ImuParams imu{};
   PositionSensorParams position_sensor{};
   EstimatorKind estimator_kind = EstimatorKind::pass_through;

@@ -6,14 +6,18 @@
 #include <pybind11/stl.h>
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "enum_binding.hpp"
 #include "params_binding.hpp"
 #include "quadrobust/environment/dryden_turbulence.hpp"
 #include "quadrobust/environment/periodic_disturbance.hpp"
+#include "quadrobust/environment/periodic_sampler.hpp"
 #include "quadrobust/environment/wind_field.hpp"
 
 namespace quadrobust::bindings {
@@ -186,17 +190,134 @@ void define_dryden(py::module_& m) {
       });
 }
 
+/// A PeriodicSampler that owns its disturbance (the C++ one keeps a reference, which a
+/// Python object could change or free under it).
+struct OwnedPeriodicSampler {
+  OwnedPeriodicSampler(PeriodicDisturbance d, double spacing, double max_rotor_speed)
+      : disturbance(std::move(d)), sampler(disturbance, spacing, max_rotor_speed) {}
+  PeriodicDisturbance disturbance;
+  PeriodicSampler sampler;
+};
+
+void define_schedule(py::module_& m) {
+  auto kind = bind_string_enum<FundamentalKind>(
+      m, "FundamentalKind", "How a HarmonicSeries' fundamental w0(t) moves (its phase is always integral w0).",
+      {{"constant", FundamentalKind::constant, "w0 = fundamental (eq 8.1/8.2)"},
+       {"ramp", FundamentalKind::ramp,
+        "fundamental until ramp_start, linear to ramp_final at ramp_end, ramp_final after"},
+       {"steps", FundamentalKind::steps, "fundamental until step_times[0], then step_values[i] from step_times[i]"},
+       {"wobble", FundamentalKind::wobble, "fundamental + wobble_amplitude sin(wobble_rate t + wobble_phase)"},
+       {"rotor_locked", FundamentalKind::rotor_locked,
+        "rotor_ratio x the mean true rotor speed (the closed loop supplies it; evaluate() refuses it)"}});
+  const char* kind_doc = "'constant' (default), 'ramp', 'steps', 'wobble' or 'rotor_locked'";
+  auto cls =
+      ParamsClass<FundamentalSchedule>(
+          m, "FundamentalSchedule",
+          "The time law of a HarmonicSeries' fundamental w0(t); `fundamental` of the series is its base. "
+          "Every harmonic keeps a continuous phase theta(t) = integral_0^t w0 (closed form for ramp, steps, "
+          "wobble). Only the fields of `kind` are used; the others must be finite.")
+          .field("kind", &FundamentalSchedule::kind, kind_doc)
+          .field("ramp_final", &FundamentalSchedule::ramp_final, "ramp: w0 at and after ramp_end [rad/s] > 0")
+          .field("ramp_start", &FundamentalSchedule::ramp_start, "ramp: [s] >= 0, where w0 leaves the fundamental")
+          .field("ramp_end", &FundamentalSchedule::ramp_end, "ramp: [s] > ramp_start, where w0 reaches ramp_final")
+          .field("step_times", &FundamentalSchedule::step_times, "steps: [s] >= 0, strictly increasing")
+          .field("step_values", &FundamentalSchedule::step_values,
+                 "steps: w0 [rad/s] > 0 from step_times[i] on (same size as step_times)")
+          .field("wobble_amplitude", &FundamentalSchedule::wobble_amplitude,
+                 "wobble: A [rad/s], 0 <= A < the series' fundamental")
+          .field("wobble_rate", &FundamentalSchedule::wobble_rate, "wobble: [rad/s] > 0")
+          .field("wobble_phase", &FundamentalSchedule::wobble_phase, "wobble: [rad]")
+          .field("rotor_ratio", &FundamentalSchedule::rotor_ratio,
+                 "rotor_locked: w0 / mean rotor speed, > 0 (Nyquist checked at ratio x rotor_speed_max)")
+          .finish();
+  enum_property(cls, "kind", &FundamentalSchedule::kind, kind_doc, kind);
+  cls.def("fundamental_at", &FundamentalSchedule::fundamental_at, py::arg("base"), py::arg("t"),
+          "w0(t) [rad/s] for a series whose fundamental is `base` (rotor_locked: ValueError).")
+      .def("phase_at", &FundamentalSchedule::phase_at, py::arg("base"), py::arg("t"),
+           "theta(t) = integral_0^t w0 [rad], closed form (rotor_locked: ValueError).")
+      .def("phase_increment", &FundamentalSchedule::phase_increment, py::arg("base"), py::arg("t_begin"),
+           py::arg("t_end"), "integral of w0 over [t_begin, t_end] [rad], piecewise.")
+      .def("max_fundamental", &FundamentalSchedule::max_fundamental, py::arg("base"),
+           py::arg("max_rotor_speed") = std::numeric_limits<double>::quiet_NaN(),
+           "The largest w0 the schedule reaches [rad/s] (rotor_locked: rotor_ratio x max_rotor_speed).")
+      .def_static("ramp", &FundamentalSchedule::ramp, py::arg("final"), py::arg("start"), py::arg("end"),
+                  "w0 linear from the series' fundamental at `start` [s] to `final` [rad/s] at `end` [s].")
+      .def_static("steps", &FundamentalSchedule::steps, py::arg("times"), py::arg("values"),
+                  "w0 = values[i] [rad/s] from times[i] [s] on (the series' fundamental before).")
+      .def_static("wobble", &FundamentalSchedule::wobble, py::arg("amplitude"), py::arg("rate"),
+                  py::arg("phase") = 0.0, "w0 = fundamental + amplitude sin(rate t + phase).")
+      .def_static("rotor_locked", &FundamentalSchedule::rotor_locked, py::arg("ratio"),
+                  "w0 = ratio x the mean true rotor speed (supplied by the closed loop).");
+}
+
+void define_sampler(py::module_& m) {
+  py::class_<OwnedPeriodicSampler>(
+      m, "PeriodicSampler",
+      "A PeriodicDisturbance sampled on the grid t_n = n spacing (the closed loop's RK4 stage times) "
+      "by phasor rotation with the exact phase integral per interval, re-anchored every 1024 points. "
+      "Holds its own copy of the disturbance.")
+      .def(py::init<PeriodicDisturbance, double, double>(), py::arg("disturbance"), py::arg("spacing"),
+           py::arg("max_rotor_speed") = std::numeric_limits<double>::quiet_NaN(),
+           "spacing [s] > 0; max_rotor_speed [rad/s] (QuadrotorParams.rotor_speed_max) is needed when a "
+           "series is rotor_locked, for the Nyquist check.")
+      .def_property_readonly("value", [](const OwnedPeriodicSampler& s) { return s.sampler.value(); },
+                             "D at the current grid point (6,).")
+      .def_property_readonly("index", [](const OwnedPeriodicSampler& s) { return s.sampler.index(); },
+                             "Index n of the current grid point.")
+      .def_property_readonly("time", [](const OwnedPeriodicSampler& s) { return s.sampler.time(); },
+                             "n spacing [s].")
+      .def_property_readonly("spacing", [](const OwnedPeriodicSampler& s) { return s.sampler.spacing(); },
+                             "Grid spacing [s].")
+      .def_property_readonly(
+          "disturbance", [](const OwnedPeriodicSampler& s) { return s.disturbance; }, "The disturbance (a copy).")
+      .def(
+          "advance", [](OwnedPeriodicSampler& s) { return Vector6d(s.sampler.advance()); },
+          "Move to the next grid point and return D there (6,).")
+      .def(
+          "generate",
+          [](OwnedPeriodicSampler& s, py::ssize_t n) {
+            if (n < 0) throw std::invalid_argument("PeriodicSampler.generate.n (" + std::to_string(n) + ") must be >= 0");
+            RowMatrix<6> out(n, 6);
+            for (py::ssize_t i = 0; i < n; ++i) out.row(i) = s.sampler.advance().transpose();
+            return out;
+          },
+          py::arg("n"), "advance() n times; the n values as an (n, 6) array.")
+      .def(
+          "set_rotor_speed", [](OwnedPeriodicSampler& s, double w) { s.sampler.set_rotor_speed(w); },
+          py::arg("mean_rotor_speed"),
+          "Hold this mean rotor speed [rad/s] >= 0 over the following intervals (rotor_locked series).")
+      .def_property_readonly("rotor_speed", [](const OwnedPeriodicSampler& s) { return s.sampler.rotor_speed(); },
+                             "The last speed given to set_rotor_speed (nan before).")
+      .def_property_readonly("needs_rotor_speed",
+                             [](const OwnedPeriodicSampler& s) { return s.sampler.needs_rotor_speed(); },
+                             "True if a series is rotor_locked.")
+      .def_property_readonly("series_count", [](const OwnedPeriodicSampler& s) { return s.sampler.series_count(); },
+                             "Number of series.")
+      .def(
+          "fundamental", [](const OwnedPeriodicSampler& s, std::size_t k) { return s.sampler.fundamental(k); },
+          py::arg("series"), "The true w0 [rad/s] of that series at the current grid point.")
+      .def("__repr__", [](const OwnedPeriodicSampler& s) {
+        return "PeriodicSampler(disturbance=" + repr_of(py::cast(s.disturbance)) +
+               ", spacing=" + repr_of(py::float_(s.sampler.spacing())) + ")";
+      });
+}
+
 void define_periodic(py::module_& m) {
+  define_schedule(m);
   ParamsClass<HarmonicSeries>(m, "HarmonicSeries",
-                              "sum_{j=1..N} a_j sin(j w0 t + phi_j); evaluated with one sin/cos "
-                              "of w0 t and a complex-rotation recurrence.")
-      .field("fundamental", &HarmonicSeries::fundamental, "w0 [rad/s] > 0")
+                              "sum_{j=1..N} a_j sin(j theta(t) + phi_j), theta(t) = integral_0^t w0 "
+                              "(= w0 t for the default constant schedule); evaluated with one sin/cos "
+                              "of theta and a complex-rotation recurrence.")
+      .field("fundamental", &HarmonicSeries::fundamental, "w0 [rad/s] > 0 (the schedule's base; unused by rotor_locked)")
       .field("amplitudes", &HarmonicSeries::amplitudes,
              "a_j, j = 1..N [unit of the channel it drives]")
       .field("phases", &HarmonicSeries::phases, "phi_j [rad]; empty = all zero, else N entries")
+      .field("schedule", &HarmonicSeries::schedule,
+             "FundamentalSchedule: how w0 moves with time (default constant)")
       .finish()
       .def("harmonics", &HarmonicSeries::harmonics, "Number of harmonics N.")
-      .def("evaluate", &HarmonicSeries::evaluate, py::arg("t"), "s(t) at one time t [s].")
+      .def("evaluate", &HarmonicSeries::evaluate, py::arg("t"),
+           "s(t) at one time t [s] (rotor_locked: ValueError).")
       .def_static("sine", &HarmonicSeries::sine, py::arg("amplitude"), py::arg("frequency"),
                   py::arg("phase") = 0.0,
                   "amplitude sin(frequency t + phase) as a one-term series (frequency [rad/s]).");
@@ -288,7 +409,14 @@ void define_periodic(py::module_& m) {
             return PeriodicDisturbance(state[0].cast<std::vector<HarmonicSeries>>(),
                                        state[1].cast<Eigen::MatrixXd>(), state[2].cast<Vector6d>());
           }));
+  cls.def("needs_rotor_speed", &PeriodicDisturbance::needs_rotor_speed,
+          "True if a series is rotor_locked (evaluate() refuses it; sample it with PeriodicSampler).")
+      .def("validate_sampling", &PeriodicDisturbance::validate_sampling, py::arg("spacing"),
+           py::arg("max_rotor_speed") = std::numeric_limits<double>::quiet_NaN(),
+           "ValueError unless every harmonic of every series stays below pi / spacing, at the largest w0 "
+           "its schedule reaches (rotor_locked: rotor_ratio x max_rotor_speed, required).");
   cls.attr("__hash__") = py::none();
+  define_sampler(m);
 }
 
 void define_wind(py::module_& m) {

@@ -13,6 +13,7 @@
 #include "enum_binding.hpp"
 #include "params_binding.hpp"
 #include "quadrobust/estimation/attitude_ekf.hpp"
+#include "quadrobust/estimation/bias_augmented_ekf.hpp"
 #include "quadrobust/estimation/cascade_estimator.hpp"
 #include "quadrobust/estimation/flight_log_replay.hpp"
 #include "quadrobust/estimation/pass_through_estimator.hpp"
@@ -132,6 +133,89 @@ void define_estimation(py::module_& m) {
              "acceleration from the accelerometer before the tilt update; 0 = off (eq 6.17 as printed)")
       .field("gravity", &CascadeEstimatorParams::gravity, "g [m/s^2], > 0, equal to ekf.gravity")
       .finish();
+
+  ParamsClass<BiasAugmentedEkfParams>(
+      m, "BiasAugmentedEkfParams",
+      "Aided inertial error-state EKF with gyro- and accelerometer-bias states (attitude, velocity, "
+      "position, b_g, b_a; bias_augmented_ekf.hpp). The accelerometer bias is observable only with "
+      "velocity/position aiding and attitude changes; unaided, the filter falls back to the "
+      "accelerometer as gravity reference and holds the bias. Defaults: a 1 kHz IMU like the "
+      "simulator's with 0.1 m / 0.1 m/s aiding; flight_data.px4_extended_params derives a PX4 log's.")
+      .field("gyro_noise_density", &BiasAugmentedEkfParams::gyro_noise_density, "N_g, gyro white noise [rad/s/sqrt(Hz)], > 0")
+      .field("gyro_bias_random_walk", &BiasAugmentedEkfParams::gyro_bias_random_walk, "N_bg, gyro bias random walk [rad/s^2/sqrt(Hz)], > 0")
+      .field("accel_noise_density", &BiasAugmentedEkfParams::accel_noise_density, "N_a, accelerometer white noise [m/s^2/sqrt(Hz)], > 0")
+      .field("accel_bias_random_walk", &BiasAugmentedEkfParams::accel_bias_random_walk, "N_ba, accelerometer bias random walk [m/s^3/sqrt(Hz)], > 0")
+      .field("velocity_noise_std", &BiasAugmentedEkfParams::velocity_noise_std, "aiding velocity noise per sample and axis [m/s], > 0")
+      .field("position_noise_std", &BiasAugmentedEkfParams::position_noise_std, "aiding position noise per sample and axis [m], > 0")
+      .field("velocity_gate", &BiasAugmentedEkfParams::velocity_gate, "velocity innovation gate [sigma], >= 0; 0 = none")
+      .field("position_gate", &BiasAugmentedEkfParams::position_gate, "position innovation gate [sigma], >= 0; 0 = none")
+      .field("aiding_timeout", &BiasAugmentedEkfParams::aiding_timeout, "unaided after this long without an accepted aiding sample [s], > 0")
+      .field("unaided_position_std", &BiasAugmentedEkfParams::unaided_position_std, "fake-position std per sample while unaided [m], > 0")
+      .field("gravity_noise_std", &BiasAugmentedEkfParams::gravity_noise_std, "accelerometer-as-gravity-reference noise per sample (unaided only) [m/s^2], > 0")
+      .field("accel_gate", &BiasAugmentedEkfParams::accel_gate, "gravity reference norm gate | |f| - g | / g [-], >= 0; 0 = none")
+      .field("accel_lowpass_cutoff", &BiasAugmentedEkfParams::accel_lowpass_cutoff, "low-pass of the gravity reference [Hz], >= 0; 0 = none")
+      .field("yaw_noise_std", &BiasAugmentedEkfParams::yaw_noise_std, "heading measurement noise [rad], > 0")
+      .field("use_magnetometer", &BiasAugmentedEkfParams::use_magnetometer, "fuse update_magnetometer() samples")
+      .field("mag_norm_gate", &BiasAugmentedEkfParams::mag_norm_gate, "reject a field whose norm is off the reference by more than this fraction, >= 0; 0 = off")
+      .field("mag_dip_gate", &BiasAugmentedEkfParams::mag_dip_gate, "reject a field whose inclination is off the reference by more than this [rad]; 0 = off")
+      .field("mag_reference_samples", &BiasAugmentedEkfParams::mag_reference_samples, "first samples that set the gate references (fused ungated), >= 1")
+      .field("mag_declination", &BiasAugmentedEkfParams::mag_declination, "magnetic north from world +X about +Z [rad]")
+      .field("bias_learning_accel_limit", &BiasAugmentedEkfParams::bias_learning_accel_limit, "hold the accelerometer bias while |f| exceeds this [m/s^2], > 0")
+      .field("bias_learning_gyro_limit", &BiasAugmentedEkfParams::bias_learning_gyro_limit, "hold the accelerometer bias while |w| exceeds this [rad/s], > 0")
+      .field("accel_bias_limit", &BiasAugmentedEkfParams::accel_bias_limit, "limit of each accelerometer-bias component [m/s^2], > 0")
+      .field("initial_tilt_std", &BiasAugmentedEkfParams::initial_tilt_std, "initial roll/pitch error std [rad], > 0")
+      .field("initial_yaw_std", &BiasAugmentedEkfParams::initial_yaw_std, "initial heading error std [rad], > 0")
+      .field("initial_velocity_std", &BiasAugmentedEkfParams::initial_velocity_std, "initial velocity std [m/s], > 0")
+      .field("initial_position_std", &BiasAugmentedEkfParams::initial_position_std, "initial position std [m], > 0")
+      .field("initial_gyro_bias_std", &BiasAugmentedEkfParams::initial_gyro_bias_std, "initial gyro-bias std, also its variance cap [rad/s], > 0")
+      .field("initial_accel_bias_std", &BiasAugmentedEkfParams::initial_accel_bias_std, "initial accelerometer-bias std, also its variance cap [m/s^2], > 0")
+      .field("gravity", &BiasAugmentedEkfParams::gravity, "g [m/s^2], > 0")
+      .finish();
+
+  py::class_<BiasAugmentedEkf>(m, "BiasAugmentedEkf",
+                               "Aided inertial EKF with accelerometer-bias states (bias_augmented_ekf.hpp). "
+                               "Our frames: body z up, world Z up.")
+      .def(py::init<const BiasAugmentedEkfParams&>(), py::arg("params"))
+      .def("reset", &BiasAugmentedEkf::reset, py::arg("euler"), py::arg("velocity"), py::arg("position"),
+           py::arg("gyro_bias") = Eigen::Vector3d::Zero(), py::arg("accel_bias") = Eigen::Vector3d::Zero(),
+           "Nominal state from ZYX Euler angles [rad], velocity [m/s], position [m], biases; P initial; unaided.")
+      .def("couple_tilt_to_accel_bias", &BiasAugmentedEkf::couple_tilt_to_accel_bias,
+           "P0 for a start whose roll/pitch were read from the accelerometer at rest: the tilt error "
+           "is the accelerometer bias's image (plus initial_tilt_std). Call right after reset().")
+      .def("predict", &BiasAugmentedEkf::predict, py::arg("gyro"), py::arg("specific_force"), py::arg("dt"),
+           "Time update over dt [s] with the gyro [rad/s] and specific force [m/s^2] (body); when "
+           "unaided also the gravity-reference and fake-position updates.")
+      .def("update_velocity", &BiasAugmentedEkf::update_velocity, py::arg("velocity_world"),
+           "Aiding velocity [m/s] (non-finite components skipped); returns the axes fused.")
+      .def("update_position", &BiasAugmentedEkf::update_position, py::arg("position_world"),
+           "Aiding position [m] (non-finite components skipped); returns the axes fused.")
+      .def("update_heading", &BiasAugmentedEkf::update_heading, py::arg("yaw"), "Heading measurement [rad].")
+      .def("update_magnetometer", &BiasAugmentedEkf::update_magnetometer, py::arg("mag_body"),
+           "Heading from the body field [gauss], norm/dip gated; True if fused.")
+      .def_property_readonly("params", &BiasAugmentedEkf::params)
+      .def_property_readonly("euler", &BiasAugmentedEkf::euler, "ZYX roll, pitch, yaw [rad]")
+      .def_property_readonly("quaternion", [](const BiasAugmentedEkf& e) {
+        const auto& q = e.attitude();
+        return Eigen::Vector4d(q.w(), q.x(), q.y(), q.z());
+      }, "attitude (w, x, y, z), body to world")
+      .def_property_readonly("velocity", &BiasAugmentedEkf::velocity, "[m/s] world")
+      .def_property_readonly("position", &BiasAugmentedEkf::position, "[m] world")
+      .def_property_readonly("gyro_bias", &BiasAugmentedEkf::gyro_bias, "[rad/s] body")
+      .def_property_readonly("accel_bias", &BiasAugmentedEkf::accel_bias, "[m/s^2] body")
+      .def_property_readonly("covariance", &BiasAugmentedEkf::covariance,
+                             "15x15 error-state P [dtheta (world), dv, dp, db_g, db_a]")
+      .def_property_readonly("aided", &BiasAugmentedEkf::aided)
+      .def_property_readonly("accel_bias_learning", &BiasAugmentedEkf::accel_bias_learning)
+      .def_property_readonly("velocity_updates_used", &BiasAugmentedEkf::velocity_updates_used)
+      .def_property_readonly("velocity_updates_rejected", &BiasAugmentedEkf::velocity_updates_rejected)
+      .def_property_readonly("position_updates_used", &BiasAugmentedEkf::position_updates_used)
+      .def_property_readonly("position_updates_rejected", &BiasAugmentedEkf::position_updates_rejected)
+      .def_property_readonly("gravity_updates_used", &BiasAugmentedEkf::gravity_updates_used)
+      .def_property_readonly("gravity_updates_skipped", &BiasAugmentedEkf::gravity_updates_skipped)
+      .def_property_readonly("mag_updates_used", &BiasAugmentedEkf::mag_updates_used)
+      .def_property_readonly("mag_updates_rejected", &BiasAugmentedEkf::mag_updates_rejected)
+      .def_property_readonly("unaided_steps", &BiasAugmentedEkf::unaided_steps)
+      .def_property_readonly("accel_bias_limited", &BiasAugmentedEkf::accel_bias_limited);
 
   py::class_<StateEstimate>(m, "StateEstimate", "What an estimator gives the controllers (SI, world Z up).")
       .def(py::init<>(), "A zero estimate (level, at rest).")
@@ -320,6 +404,64 @@ void define_estimation(py::module_& m) {
       "(time, euler, gyro_bias, body_rates, body_angular_acceleration, euler_rates, "
       "euler_accelerations (N, 3), ekf/rate_covariance_diagonal (N, 6), mag_used (M,)) and the "
       "counters.");
+
+  m.def(
+      "replay_flight_log_aided",
+      [](const BiasAugmentedEkfParams& params, const Doubles& t, const Doubles& gyro, const Doubles& accel,
+         const Doubles& t_mag, const Doubles& mag, const Doubles& t_aid, const Doubles& aid_position,
+         const Doubles& aid_velocity, const std::optional<Eigen::Vector3d>& initial_euler,
+         const std::optional<Eigen::Vector3d>& initial_gyro_bias,
+         const std::optional<Eigen::Vector3d>& initial_accel_bias, bool tilt_from_accelerometer) {
+        const auto tv = series("t", t);
+        const auto g = rows3("gyro", gyro);
+        const auto a = rows3("accel", accel);
+        const auto tm = series("t_mag", t_mag);
+        const auto mg = rows3("mag", mag);
+        const auto ta = series("t_aid", t_aid);
+        const auto ap = rows3("aid_position", aid_position);
+        const auto av = rows3("aid_velocity", aid_velocity);
+        AidedReplayResult r;
+        {
+          py::gil_scoped_release release;
+          r = replay_flight_log_aided(params, tv, g, a, tm, mg, ta, ap, av, initial_euler, initial_gyro_bias,
+                                      initial_accel_bias, tilt_from_accelerometer);
+        }
+        py::dict out;
+        out["time"] = std::move(r.time);
+        out["euler"] = std::move(r.euler);
+        out["gyro_bias"] = std::move(r.gyro_bias);
+        out["accel_bias"] = std::move(r.accel_bias);
+        out["velocity"] = std::move(r.velocity);
+        out["position"] = std::move(r.position);
+        out["covariance_diagonal"] = std::move(r.covariance_diagonal);
+        out["aided"] = std::move(r.aided);
+        out["bias_learning"] = std::move(r.bias_learning);
+        out["initial_euler"] = r.initial_euler;
+        out["initial_gyro_bias"] = r.initial_gyro_bias;
+        out["initial_accel_bias"] = r.initial_accel_bias;
+        out["velocity_updates_used"] = r.velocity_updates_used;
+        out["velocity_updates_rejected"] = r.velocity_updates_rejected;
+        out["position_updates_used"] = r.position_updates_used;
+        out["position_updates_rejected"] = r.position_updates_rejected;
+        out["gravity_updates_used"] = r.gravity_updates_used;
+        out["gravity_updates_skipped"] = r.gravity_updates_skipped;
+        out["mag_updates_used"] = r.mag_updates_used;
+        out["mag_updates_rejected"] = r.mag_updates_rejected;
+        out["unaided_steps"] = r.unaided_steps;
+        out["accel_bias_limited"] = r.accel_bias_limited;
+        return out;
+      },
+      py::arg("params"), py::arg("t"), py::arg("gyro"), py::arg("accel"), py::arg("t_mag"), py::arg("mag"),
+      py::arg("t_aid"), py::arg("aid_position"), py::arg("aid_velocity"),
+      py::arg("initial_euler") = py::none(), py::arg("initial_gyro_bias") = py::none(),
+      py::arg("initial_accel_bias") = py::none(), py::arg("tilt_from_accelerometer") = true,
+      "Replay a recorded log through the BiasAugmentedEkf (one C++ call, GIL released).\n\n"
+      "As replay_flight_log, plus aiding: t_aid (K,) [s] non-decreasing, aid_position and "
+      "aid_velocity (K, 3) world Z up (NaN = not measured on that axis), fused at the first IMU "
+      "sample at or after their time. tilt_from_accelerometer: the start's roll/pitch were read "
+      "from the accelerometer at rest, so P0 couples them to the accelerometer bias. Returns a dict of arrays (time, euler, gyro_bias, "
+      "accel_bias, velocity, position (N, 3), covariance_diagonal (N, 15), aided, "
+      "bias_learning (N,)) and the counters.");
 }
 
 }  // namespace quadrobust::bindings

@@ -239,6 +239,36 @@ void define_filters(py::module_& m) {
           py::arg("u"),
           "update() over a whole signal (one C++ call, GIL released), continuing from the "
           "current state; returns an array of the input's shape.")
+      .def("retune", &QFilter::retune, py::arg("fundamental"),
+           "Thesis and notch kinds: move the bands / notches to the harmonics of "
+           "`fundamental` [rad/s] (same n_bandpass, bandwidth, cutoff, floor), discretised "
+           "again in place (allocation-free; the coefficients of a fresh QFilter at that "
+           "fundamental). The state is mapped so the output stays continuous: the steady "
+           "state for the last input is the new design's, each mode keeps its deviation from "
+           "it (a notch pair also that part's derivative). ValueError naming the field for an "
+           "invalid fundamental (validate_sampling at this dt) or another kind; the filter "
+           "is then unchanged.")
+      .def_static("cache_set_enabled", &QFilterDesignCache::set_enabled, py::arg("enabled"),
+                  "Switch the process-wide design cache on (default) or off (every QFilter "
+                  "designed afresh, nothing stored). Cached and fresh filters are bit-identical.")
+      .def_static("cache_enabled", &QFilterDesignCache::enabled, "Whether the design cache is on.")
+      .def_static("cache_clear", &QFilterDesignCache::clear,
+                  "Drop every cached design and zero the counters.")
+      .def_static(
+          "cache_stats",
+          []() {
+            const QFilterCacheStats s = QFilterDesignCache::stats();
+            py::dict d;
+            d["hits"] = s.hits;
+            d["misses"] = s.misses;
+            d["entries"] = s.entries;
+            d["states"] = s.states;
+            d["max_entries"] = QFilterDesignCache::kMaxEntries;
+            d["max_states"] = QFilterDesignCache::kMaxStates;
+            return d;
+          },
+          "The design cache's counters: dict with hits, misses, entries, states (sum of "
+          "the cached filters' orders) and the bounds max_entries, max_states.")
       .def("reset", &QFilter::reset, py::arg("u0") = 0.0,
            "Steady state for the constant input u0: the next output is u0 (0 for the "
            "derivative filter).")

@@ -398,6 +398,12 @@ void define_sim(py::module_& m) {
       .def_static("figure_eight", &Scenario::figure_eight,
                   "Ours: the hover preset flying the default figure-eight (lemniscate of Gerono, "
                   "half-width 2 m, one 20 s lap) under the same disturbances.")
+      .def_static("hover_drifting", &Scenario::hover_drifting,
+                  "Ours: hover with eq 8.1 on the position channels only, its fundamental ramping "
+                  "12 -> 20 rad/s over the 20 s run (FundamentalSchedule.ramp).")
+      .def_static("hover_rotor_locked", &Scenario::hover_rotor_locked,
+                  "Ours: hover with eq 8.1's harmonics on the position channels at w0 = 0.05 x the mean "
+                  "true rotor speed (15 rad/s at hover; FundamentalSchedule.rotor_locked).")
       .def_static("hover_motor_fault", &Scenario::hover_motor_fault,
                   "Ours: the hover preset in which rotor 0 loses 30 % of its thrust and drag torque "
                   "at t = 8 s (Scenario.events).")
@@ -644,6 +650,9 @@ void define_sim(py::module_& m) {
       .def_property_readonly("wind_mean", [](const ClosedLoop& l) { return Eigen::Vector3d(l.wind_mean()); },
                              "(3,) mean wind now [m/s]")
       .def_property_readonly("gust_intensity", &ClosedLoop::gust_intensity, "W20 of the gusts now [m/s]")
+      .def("periodic_fundamental", &ClosedLoop::periodic_fundamental, py::arg("series") = 0,
+           "The true fundamental w0 [rad/s] of Scenario.periodic's series `series` now (what a "
+           "frequency estimator tracks).")
       .def_property_readonly("events_applied", &ClosedLoop::events_applied,
                              "how many of the scenario's scheduled events (Scenario.events) have applied")
       .def_property_readonly("reference_params", [](const ClosedLoop& l) { return l.reference_params(); },

@@ -45,7 +45,7 @@ from . import _core
 
 __all__ = ["q_design_figure", "robustness_margin", "sensitivity", "q_response",
            "noise_transfer", "disturbance_transfer", "to_control", "transfer_coefficients",
-           "q_params_from_control",
+           "q_params_from_control", "loop_with_q",
            "default_frequencies", "harmonic_frequencies", "nominal_position_plant"]
 
 #: Harmonics marked by :func:`q_design_figure` by default (eq 8.1 has j = 1..10).
@@ -334,6 +334,8 @@ _FLOOR = 1e-4  # lowest magnitude axis limit of the |Q|, |1 - Q| panel
 
 #: Size [in] of the figure :func:`q_design_figure` makes (the legends sit right of the panels).
 FIGSIZE = (11.0, 9.0)
+#: Its size with the closed-loop panel (``scenario=`` given).
+FIGSIZE_WITH_LOOP = (11.0, 11.5)
 
 
 def _legend_outside(ax):
@@ -352,14 +354,68 @@ def _describe(p) -> str:
             f"g={p.cutoff:g} rad/s")
 
 
-def q_design_figure(q, nominal_plant=None, harmonics=None, delta=None, w=None, fig=None):
+def loop_with_q(q, scenario, axis: str = "x"):
+    """The linear analysis (:func:`quadrobust.analysis.linearize`) of ``scenario``'s position
+    loop with ``q`` as its acceleration DOB's Q (observer mode): what the design does to the
+    closed loop's margins. ``scenario`` is not changed."""
+    import copy
+
+    from . import analysis
+
+    p = _params(q)
+    if not isinstance(scenario, _core.Scenario):
+        raise TypeError(f"scenario ({type(scenario).__name__}) must be a quadrobust.Scenario")
+    s = copy.deepcopy(scenario)
+    dob = s.position_dob
+    dob.mode = _core.DobMode.observer
+    dob.q = p
+    s.position_dob = dob
+    return analysis.linearize(s, axis)
+
+
+def _loop_panel(ax, loop, w):
+    """|S| and |T| of the position loop with the margins annotated (q_design_figure)."""
+    w = w[w < 0.999 * math.pi / loop.dt]
+    s_mag = np.abs(loop.frequency_response("sensitivity", w))
+    t_mag = np.abs(loop.frequency_response("complementary_sensitivity", w))
+    ax.loglog(w, s_mag, color="C4", label="|S| = |1/(1 + L)| (position loop)")
+    ax.loglog(w, t_mag, color="C5", label="|T| = |L/(1 + L)|")
+    ax.axhline(1.0, color="0.6", lw=0.8)
+    peak = int(np.argmax(s_mag))
+    ax.plot([w[peak]], [s_mag[peak]], "^", color="C4", ms=6,
+            label=f"max |S| = {s_mag[peak]:.3g} at {w[peak]:.3g} rad/s")
+    if np.isfinite(loop.crossover_frequency):
+        ax.axvline(loop.crossover_frequency, color="C2", lw=1.0, ls="--",
+                   label=f"gain crossover {loop.crossover_frequency:.3g} rad/s")
+    if np.isfinite(loop.phase_crossover_frequency):
+        ax.axvline(loop.phase_crossover_frequency, color="C3", lw=1.0, ls="-.",
+                   label=f"phase crossover {loop.phase_crossover_frequency:.3g} rad/s")
+    verdict = ("stable" if loop.stable else "UNSTABLE") + f" (max |z| = {loop.spectral_radius:.5f})"
+    lines = [f"{loop.axis.upper()} loop with this Q: {verdict}",
+             f"gain margin {loop.gain_margin_db:.3g} dB",
+             f"phase margin {loop.phase_margin:.3g} deg",
+             f"delay margin {1e3 * loop.delay_margin:.3g} ms"]
+    ax.text(0.02, 0.05, "\n".join(lines), transform=ax.transAxes, fontsize="small",
+            va="bottom", ha="left",
+            bbox={"boxstyle": "round", "facecolor": "white" if loop.stable else "#fde0dc",
+                  "edgecolor": "0.5"})
+    ax.set_ylabel("closed position loop\n[-]")
+    _legend_outside(ax)
+
+
+def q_design_figure(q, nominal_plant=None, harmonics=None, delta=None, w=None, fig=None,
+                    scenario=None, axis: str = "x"):
     """Bode-style design plots of a Q filter, with the harmonics marked.
 
     Panels: (1) |Q|, |1 - Q| (disturbance sensitivity) and the noise transfer of eq 4.4
     (= Q without model error; with ``delta``, (1 + Delta) Q / (1 + Q Delta) and |Q Delta|,
     whose peak must stay below 1); (2) phase of Q and of 1 - Q; (3) disturbance -> output
     of eq 4.2, |G_n (1 - Q)| (or its form with Delta) beside the plant alone |G|,
-    default G_n = 1 / (m_n s^2).
+    default G_n = 1 / (m_n s^2); with ``scenario``, (4) the closed position loop of that
+    scenario with this Q as its acceleration DOB (:func:`loop_with_q`): |S| and |T| of the
+    loop broken at the virtual control, the crossovers, and the gain, phase and delay
+    margins and the stability verdict annotated. The analysis is kept as
+    ``fig.loop_analysis`` (None without ``scenario``).
 
     Parameters
     ----------
@@ -375,6 +431,10 @@ def q_design_figure(q, nominal_plant=None, harmonics=None, delta=None, w=None, f
         Drawn into (must be empty; pyplot is then not touched); default a new figure made
         by pyplot (``plt.figure``), so ``plt.show()`` shows it: in Jupyter, end the line
         with ``;`` or assign the result, or it is shown twice.
+    scenario : Scenario, optional
+        Adds the closed-loop panel (chapter 7 stack; see quadrobust.analysis).
+    axis : {'x', 'y', 'z'}
+        The position axis of that panel.
 
     Returns
     -------
@@ -386,11 +446,14 @@ def q_design_figure(q, nominal_plant=None, harmonics=None, delta=None, w=None, f
     w = w[w > 0]  # log axes (and G_n = 1/(m s^2) has its poles at 0)
     qq = q_response(p, w)
     sq = sensitivity(p, w)
+    loop = None if scenario is None else loop_with_q(p, scenario, axis)
     if fig is None:
         import matplotlib.pyplot as plt
 
-        fig = plt.figure(figsize=FIGSIZE, layout="constrained")
-    ax_mag, ax_phase, ax_dist = fig.subplots(3, 1, sharex=True)
+        fig = plt.figure(figsize=FIGSIZE if loop is None else FIGSIZE_WITH_LOOP,
+                         layout="constrained")
+    axes = fig.subplots(3 if loop is None else 4, 1, sharex=True)
+    ax_mag, ax_phase, ax_dist = axes[:3]
 
     def floor(x):  # log axes: exact zeros (a notch at a harmonic) become gaps
         x = np.abs(x)
@@ -453,6 +516,9 @@ def q_design_figure(q, nominal_plant=None, harmonics=None, delta=None, w=None, f
                    label="|G_Dy| with DOB (eq 4.2)")
     unit = "[m/N]" if nominal_plant is None else "[output / input units]"
     ax_dist.set_ylabel(f"disturbance -> output\n{unit}")
-    ax_dist.set_xlabel("frequency [rad/s]")
     _legend_outside(ax_dist)
+    if loop is not None:
+        _loop_panel(axes[3], loop, w)
+    axes[-1].set_xlabel("frequency [rad/s]")
+    fig.loop_analysis = loop
     return fig

@@ -63,7 +63,8 @@ _LABELS = {"x": "e_X m", "y": "e_Y m", "z": "e_Z m",
 
 
 #: Preset names accepted by :func:`preset` and ``quadrobust run``.
-PRESETS = ("hover", "helix", "helix_af", "figure_eight", "hover_motor_fault")
+PRESETS = ("hover", "helix", "helix_af", "figure_eight", "hover_motor_fault", "hover_drifting",
+           "hover_rotor_locked")
 
 #: Attitude stacks accepted by :func:`configure_stack` and ``quadrobust run --attitude``.
 ATTITUDE_VARIANTS = ("nested-af", "nested", "smc")
@@ -105,7 +106,9 @@ def preset(name: str) -> _core.Scenario:
         SLSQP reference angles, nested loops with acceleration feedback, Dryden gusts
         only); ``figure_eight`` is ours, the hover preset flying the default lemniscate;
         ``hover_motor_fault`` is ours, the hover preset with rotor 0 losing 30 % of its
-        thrust at t = 8 s (``Scenario.events``).
+        thrust at t = 8 s (``Scenario.events``); ``hover_drifting`` and
+        ``hover_rotor_locked`` are ours, eq 8.1 on the position channels with its
+        fundamental ramping 12 -> 20 rad/s, or locked at 0.05 x the mean rotor speed.
 
     Returns
     -------
@@ -121,6 +124,10 @@ def preset(name: str) -> _core.Scenario:
         return _core.Scenario.figure_eight()
     if name == "hover_motor_fault":
         return _core.Scenario.hover_motor_fault()
+    if name == "hover_drifting":
+        return _core.Scenario.hover_drifting()
+    if name == "hover_rotor_locked":
+        return _core.Scenario.hover_rotor_locked()
     raise ValueError(f"preset ({name!r}) must be one of {', '.join(PRESETS)}")
 
 

@@ -988,6 +988,10 @@ def injected_disturbance(source, every: int = 1) -> dict:
     dt, steps = float(scenario.dt), int(scenario.steps())
     kept = np.arange(0, steps, every)
     t = kept * dt
+    if scenario.periodic.needs_rotor_speed():
+        raise ValueError("injected_disturbance: the scenario's periodic disturbance is locked to the "
+                         "rotor speeds (FundamentalSchedule.rotor_locked), which only a flight "
+                         "knows; plot the run's log.disturbance instead")
     periodic = np.asarray(scenario.periodic.evaluate_series(t), dtype=float).reshape(-1, 6)
 
     field = _core.WindField(scenario.wind, dt, scenario.seed)

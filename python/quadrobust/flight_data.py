@@ -23,6 +23,14 @@ Replay parameters (:func:`px4_replay_params`) are set once, on physical grounds,
 from the log's EKF2 parameters and its IMU data; they are not fitted to the
 reference, which is used only for scoring in :func:`compare_to_reference`.
 
+Beside the thesis cascade, :func:`replay_extended` runs the optional bias-augmented
+EKF (:class:`quadrobust.BiasAugmentedEkf`: attitude, velocity, position, gyro and
+accelerometer biases) aided by the log's ``vehicle_local_position``, with parameters
+from the log's EKF2 settings (:func:`px4_extended_params`); :func:`accel_bias_comparison`
+scores its accelerometer bias against EKF2's. It is meant for flights with position or
+velocity aiding (vision or GNSS) and gentle manoeuvres; the horizontal accelerometer
+bias becomes observable only as the attitude (above all the heading) changes.
+
 The package ships one real flight (a PX4 v6C quadrotor, MIT licence; origin in
 ``quadrobust/data/README.md``): ``load_px4_log(sample_log_path())`` works from an
 installed wheel as from the source tree. :func:`write_replay_report` (the
@@ -56,6 +64,10 @@ __all__ = [
     "write_replay_report",
     "px4_replay_params",
     "replay",
+    "px4_extended_params",
+    "AidedReplayResult",
+    "replay_extended",
+    "accel_bias_comparison",
     "compare_to_reference",
     "frd_to_flu",
     "euler_px4_to_ours",
@@ -739,6 +751,29 @@ def _rest_window(t: np.ndarray, takeoff: float | None, margin: float) -> np.ndar
     return mask if mask.sum() >= 50 else None
 
 
+def _initial_attitude(log, t, gyro, accel, t_mag, mag, frame, initial_yaw, rest_margin, declination):
+    """Start of a replay: roll/pitch (and the gyro bias) from the rest window, yaw as asked."""
+    initial_euler = initial_bias = None
+    rest = _rest_window(t, log.takeoff_time, rest_margin)
+    if rest is not None:
+        initial_euler = np.array(_core.euler_from_gravity(accel[rest].mean(axis=0)))
+        initial_bias = gyro[rest].mean(axis=0)
+    elif len(t):
+        initial_euler = np.array(_core.euler_from_gravity(accel[0]))
+    if initial_euler is not None:
+        if initial_yaw == "reference":
+            if "euler_ref" not in log:
+                raise ValueError("replay: initial_yaw='reference' needs the log's euler_ref")
+            ref0 = np.asarray(log.euler_ref[0], dtype=float)
+            initial_euler[2] = (euler_px4_to_ours(ref0) if frame == "FRD" else ref0)[2]
+        elif len(t_mag):
+            initial_euler[2] = _core.heading_from_magnetometer(mag[0], initial_euler[0], initial_euler[1],
+                                                               declination)
+        else:
+            initial_euler[2] = 0.0
+    return initial_euler, initial_bias
+
+
 def replay(log_or_arrays, params=None, frame: str = "FRD", initial_yaw: str = "mag",
            rest_margin: float = REST_MARGIN) -> ReplayResult:
     """Replay a recorded IMU log through the :class:`CascadeEstimator` (one C++ call).
@@ -785,25 +820,8 @@ def replay(log_or_arrays, params=None, frame: str = "FRD", initial_yaw: str = "m
     else:
         t_mag, mag = np.zeros(0), np.zeros((0, 3))
 
-    initial_euler = initial_bias = None
-    rest = _rest_window(t, log.takeoff_time, rest_margin)
-    if rest is not None:
-        initial_euler = np.array(_core.euler_from_gravity(accel[rest].mean(axis=0)))
-        initial_bias = gyro[rest].mean(axis=0)
-    elif len(t):
-        initial_euler = np.array(_core.euler_from_gravity(accel[0]))
-    if initial_euler is not None:
-        if initial_yaw == "reference":
-            if "euler_ref" not in log:
-                raise ValueError("replay: initial_yaw='reference' needs the log's euler_ref")
-            ref0 = np.asarray(log.euler_ref[0], dtype=float)
-            initial_euler[2] = (euler_px4_to_ours(ref0) if frame == "FRD" else ref0)[2]
-        elif len(t_mag):
-            initial_euler[2] = _core.heading_from_magnetometer(
-                mag[0], initial_euler[0], initial_euler[1], params.ekf.mag_declination)
-        else:
-            initial_euler[2] = 0.0
-
+    initial_euler, initial_bias = _initial_attitude(log, t, gyro, accel, t_mag, mag, frame, initial_yaw,
+                                                    rest_margin, params.ekf.mag_declination)
     out = _core.replay_flight_log(params, t, gyro, accel, t_mag, mag,
                                   initial_euler=initial_euler, initial_gyro_bias=initial_bias)
     counter_keys = ("accel_updates_used", "accel_updates_skipped", "accel_updates_downweighted",
@@ -819,6 +837,244 @@ def replay(log_or_arrays, params=None, frame: str = "FRD", initial_yaw: str = "m
         initial_euler=np.asarray(out["initial_euler"]),
         initial_gyro_bias=np.asarray(out["initial_gyro_bias"]),
         input_frame=frame, params=params)
+
+
+# ---- the bias-augmented (aided inertial) EKF on a PX4 log ----
+
+#: EKF2_EV_CTRL bits: horizontal position, vertical position, velocity, yaw (PX4 1.14+).
+_EV_CTRL_YAW = 8
+
+
+def px4_extended_params(log: FlightLog | None = None) -> "_core.BiasAugmentedEkfParams":
+    """:class:`BiasAugmentedEkf` parameters for a PX4 log: EKF2's own where it has one.
+
+    EKF2 states its noises per 10 ms prediction step (EKF2_PREDICT_US; the variance
+    added per step is (dt * NOISE)^2 with dt = 10 ms), so each density is
+    ``NOISE * sqrt(0.01 s)``:
+
+    - gyro white noise ``EKF2_GYR_NOISE`` (0.015 -> 1.5e-3 rad/s/sqrt(Hz)), gyro-bias
+      walk ``EKF2_GYR_B_NOISE`` (1e-3 -> 1e-4), accelerometer white noise
+      ``EKF2_ACC_NOISE`` (0.35 -> 0.035 m/s^2/sqrt(Hz)), accelerometer-bias walk
+      ``EKF2_ACC_B_NOISE`` (3e-3 -> 3e-4 m/s^3/sqrt(Hz));
+    - aiding (``vehicle_local_position``): the external-vision noises and gates
+      ``EKF2_EVV_NOISE``, ``EKF2_EVP_NOISE``, ``EKF2_EVV_GATE``, ``EKF2_EVP_GATE``
+      when EKF2 fused vision (``EKF2_EV_CTRL`` > 0), otherwise the GNSS ones
+      (``EKF2_GPS_V_NOISE``, ``EKF2_GPS_P_NOISE``, ``EKF2_GPS_V_GATE``,
+      ``EKF2_GPS_P_GATE``). The local position is EKF2's fused output, smoother than the
+      raw sensor, so these are conservative;
+    - aiding timeout ``EKF2_NOAID_TOUT`` (5 s), fake-position std ``EKF2_NOAID_NOISE``
+      (10 m), gravity reference ``EKF2_GRAV_NOISE`` (1 m/s^2; EKF2's gravity fusion,
+      here used only unaided), accelerometer-bias learning limits
+      ``EKF2_ABL_ACCLIM``, ``EKF2_ABL_GYRLIM`` and the bias limit ``EKF2_ABL_LIM``,
+      initial accelerometer-bias std ``EKF2_ABIAS_INIT`` (0.2 m/s^2), heading noise
+      ``EKF2_MAG_NOISE`` on the horizontal field (as :func:`px4_replay_params`);
+    - magnetometer: not fused when EKF2 took its heading from vision (``EKF2_EV_CTRL``
+      yaw bit): the local frame's north is then the vision frame's, not magnetic north
+      (on the sample log the two differ by about 2 deg), and the heading comes from the
+      velocity/position aiding during horizontal accelerations. Otherwise fused with the
+      gates of :func:`px4_replay_params`;
+    - chosen once (no EKF2 parameter): initial tilt std 0.02 rad and gyro-bias std
+      2e-3 rad/s (as :func:`px4_replay_params`, the rest-window start), initial heading
+      std 0.2 rad, velocity 0.5 m/s, position 0.5 m; gravity-reference low-pass 5 Hz and
+      10 % norm gate (as :func:`px4_replay_params`).
+
+    Parameters
+    ----------
+    log : FlightLog, optional
+        Supplies the parameters and the first magnetometer sample; PX4 defaults without.
+
+    Returns
+    -------
+    BiasAugmentedEkfParams
+    """
+    meta = log.meta if log is not None else {}
+    root = math.sqrt(EKF2_PERIOD)
+    vision = int(_ekf2_param(meta, "EKF2_EV_CTRL", 0)) > 0
+    noise_v = _ekf2_param(meta, "EKF2_EVV_NOISE" if vision else "EKF2_GPS_V_NOISE", 0.1 if vision else 0.3)
+    noise_p = _ekf2_param(meta, "EKF2_EVP_NOISE" if vision else "EKF2_GPS_P_NOISE", 0.1 if vision else 0.5)
+    gate_v = _ekf2_param(meta, "EKF2_EVV_GATE" if vision else "EKF2_GPS_V_GATE", 3.0 if vision else 5.0)
+    gate_p = _ekf2_param(meta, "EKF2_EVP_GATE" if vision else "EKF2_GPS_P_GATE", 5.0)
+    vision_yaw = vision and (int(_ekf2_param(meta, "EKF2_EV_CTRL", 0)) & _EV_CTRL_YAW) != 0
+    horizontal_field = 0.27
+    if log is not None and "mag" in log and len(log.mag):
+        m0 = frd_to_flu(np.asarray(log.mag[0], dtype=float))
+        horizontal_field = max(float(np.hypot(m0[0], m0[1])), 0.05)
+    return _core.BiasAugmentedEkfParams(
+        gyro_noise_density=_ekf2_param(meta, "EKF2_GYR_NOISE", 0.015) * root,
+        gyro_bias_random_walk=_ekf2_param(meta, "EKF2_GYR_B_NOISE", 0.001) * root,
+        accel_noise_density=_ekf2_param(meta, "EKF2_ACC_NOISE", 0.35) * root,
+        accel_bias_random_walk=_ekf2_param(meta, "EKF2_ACC_B_NOISE", 0.003) * root,
+        velocity_noise_std=noise_v,
+        position_noise_std=noise_p,
+        velocity_gate=gate_v,
+        position_gate=gate_p,
+        aiding_timeout=_ekf2_param(meta, "EKF2_NOAID_TOUT", 5e6) * 1e-6,
+        unaided_position_std=_ekf2_param(meta, "EKF2_NOAID_NOISE", 10.0),
+        gravity_noise_std=_ekf2_param(meta, "EKF2_GRAV_NOISE", 1.0),
+        accel_gate=0.1,
+        accel_lowpass_cutoff=5.0,
+        yaw_noise_std=min(_ekf2_param(meta, "EKF2_MAG_NOISE", 0.05) / horizontal_field, 1.0),
+        use_magnetometer=not vision_yaw,
+        mag_norm_gate=0.15,
+        mag_dip_gate=math.radians(5.0),
+        mag_reference_samples=1,
+        mag_declination=-math.radians(_ekf2_param(meta, "EKF2_MAG_DECL", 0.0)),
+        bias_learning_accel_limit=_ekf2_param(meta, "EKF2_ABL_ACCLIM", 25.0),
+        bias_learning_gyro_limit=_ekf2_param(meta, "EKF2_ABL_GYRLIM", 3.0),
+        accel_bias_limit=_ekf2_param(meta, "EKF2_ABL_LIM", 0.4),
+        initial_tilt_std=0.02,
+        initial_yaw_std=0.2,
+        initial_velocity_std=0.5,
+        initial_position_std=0.5,
+        initial_gyro_bias_std=2e-3,
+        initial_accel_bias_std=_ekf2_param(meta, "EKF2_ABIAS_INIT", 0.2),
+        gravity=9.80665,
+    )
+
+
+@dataclass
+class AidedReplayResult:
+    """Per-IMU-sample estimates of the bias-augmented EKF on a log (our frames).
+
+    Has the ``time``, ``euler``, ``gyro_bias`` and ``*_px4`` members of
+    :class:`ReplayResult`, so :func:`compare_to_reference` works on it unchanged.
+    """
+
+    time: np.ndarray                 #: (N,) [s]
+    euler: np.ndarray                #: (N, 3) [rad] (ours)
+    gyro_bias: np.ndarray            #: (N, 3) [rad/s] body FLU
+    accel_bias: np.ndarray           #: (N, 3) [m/s^2] body FLU
+    velocity: np.ndarray             #: (N, 3) [m/s] world NWU
+    position: np.ndarray             #: (N, 3) [m] world NWU
+    covariance_diagonal: np.ndarray  #: (N, 15) [dtheta (world), dv, dp, db_g, db_a]
+    aided: np.ndarray                #: (N,) 1 while aided
+    bias_learning: np.ndarray        #: (N,) 1 while the accelerometer bias may learn
+    counters: dict                   #: updates used / rejected, unaided steps, bias limited
+    initial_euler: np.ndarray        #: (3,) [rad] the start used (ours)
+    initial_gyro_bias: np.ndarray    #: (3,) [rad/s] (FLU)
+    params: Any = None               #: the BiasAugmentedEkfParams used
+
+    @property
+    def euler_px4(self) -> np.ndarray:
+        """(N, 3) roll, pitch, yaw [rad] in PX4's convention (FRD body, NED world)."""
+        return euler_ours_to_px4(self.euler)
+
+    @property
+    def gyro_bias_px4(self) -> np.ndarray:
+        """(N, 3) gyro bias [rad/s] in body FRD."""
+        return frd_to_flu(self.gyro_bias)
+
+    @property
+    def accel_bias_px4(self) -> np.ndarray:
+        """(N, 3) accelerometer bias [m/s^2] in body FRD (as ``estimator_sensor_bias``)."""
+        return frd_to_flu(self.accel_bias)
+
+
+def _aiding_arrays(log: FlightLog, frame: str):
+    """t, position, velocity (world, ours) of ``vehicle_local_position``, NaN where invalid."""
+    if "t_pos" not in log or "pos_ned" not in log or "vel_ned" not in log or not len(log.t_pos):
+        raise ValueError("replay_extended: the log has no 'vehicle_local_position' (t_pos, pos_ned, "
+                         "vel_ned): the bias-augmented EKF needs position/velocity aiding")
+    convert = frd_to_flu if frame == "FRD" else (lambda v: np.asarray(v, dtype=float))
+    t = np.ascontiguousarray(log.t_pos, dtype=float).reshape(-1)
+    pos = np.array(convert(log.pos_ned), dtype=float)
+    vel = np.array(convert(log.vel_ned), dtype=float)
+    if "pos_valid" in log:
+        valid = np.asarray(log.pos_valid).astype(bool)  # xy, z, v_xy, v_z
+        pos[~valid[:, 0], :2] = np.nan
+        pos[~valid[:, 1], 2] = np.nan
+        vel[~valid[:, 2], :2] = np.nan
+        vel[~valid[:, 3], 2] = np.nan
+    return t, np.ascontiguousarray(pos), np.ascontiguousarray(vel)
+
+
+def replay_extended(log_or_arrays, params=None, frame: str = "FRD", initial_yaw: str = "auto",
+                    rest_margin: float = REST_MARGIN) -> AidedReplayResult:
+    """Replay a log through the bias-augmented EKF, aided by ``vehicle_local_position``.
+
+    The start is that of :func:`replay` (roll/pitch and gyro bias from the rest window,
+    accelerometer bias zero), velocity and position from the first aiding sample.
+
+    Parameters
+    ----------
+    log_or_arrays : FlightLog, path or dict
+        As :func:`replay`, plus ``t_pos``, ``pos_ned``, ``vel_ned`` (and optionally
+        ``pos_valid``: invalid axes are not fused); in the dict form with
+        ``frame='FLU'`` the position/velocity arrays are world Z up.
+    params : BiasAugmentedEkfParams, optional
+        Default :func:`px4_extended_params` of the log.
+    frame : {'FRD', 'FLU'}
+    initial_yaw : {'auto', 'mag', 'reference'}
+        ``'mag'``: the tilt-compensated first magnetometer sample; ``'reference'``: EKF2's
+        first ``euler_ref``; ``'auto'`` (default): ``'reference'`` when the filter does not
+        fuse the magnetometer (the aiding's frame, EKF2's local frame, then defines the
+        heading, and EKF2's first heading is that frame's), else ``'mag'``.
+    rest_margin : float
+        As :func:`replay`.
+
+    Returns
+    -------
+    AidedReplayResult
+    """
+    if frame not in ("FRD", "FLU"):
+        raise ValueError(f"replay_extended: frame ('{frame}') must be 'FRD' or 'FLU'")
+    if initial_yaw not in ("auto", "mag", "reference"):
+        raise ValueError(f"replay_extended: initial_yaw ('{initial_yaw}') must be 'auto', 'mag' or 'reference'")
+    log = _as_log(log_or_arrays)
+    if params is None:
+        params = px4_extended_params(log)
+    if initial_yaw == "auto":
+        initial_yaw = "mag" if params.use_magnetometer or "euler_ref" not in log else "reference"
+    convert = frd_to_flu if frame == "FRD" else (lambda v: np.asarray(v, dtype=float))
+    t = np.ascontiguousarray(log.t_imu, dtype=float).reshape(-1)
+    gyro = np.ascontiguousarray(convert(log.gyro))
+    accel = np.ascontiguousarray(convert(log.accel))
+    if "t_mag" in log and "mag" in log and len(log.t_mag):
+        t_mag = np.ascontiguousarray(log.t_mag, dtype=float).reshape(-1)
+        mag = np.ascontiguousarray(convert(log.mag))
+    else:
+        t_mag, mag = np.zeros(0), np.zeros((0, 3))
+    t_aid, aid_pos, aid_vel = _aiding_arrays(log, frame)
+
+    initial_euler, initial_bias = _initial_attitude(log, t, gyro, accel, t_mag, mag, frame, initial_yaw,
+                                                    rest_margin, params.mag_declination)
+    out = _core.replay_flight_log_aided(params, t, gyro, accel, t_mag, mag, t_aid, aid_pos, aid_vel,
+                                        initial_euler=initial_euler, initial_gyro_bias=initial_bias)
+    counter_keys = ("velocity_updates_used", "velocity_updates_rejected", "position_updates_used",
+                    "position_updates_rejected", "gravity_updates_used", "gravity_updates_skipped",
+                    "mag_updates_used", "mag_updates_rejected", "unaided_steps", "accel_bias_limited")
+    return AidedReplayResult(
+        time=out["time"], euler=out["euler"], gyro_bias=out["gyro_bias"], accel_bias=out["accel_bias"],
+        velocity=out["velocity"], position=out["position"], covariance_diagonal=out["covariance_diagonal"],
+        aided=out["aided"], bias_learning=out["bias_learning"], counters={k: out[k] for k in counter_keys},
+        initial_euler=np.asarray(out["initial_euler"]), initial_gyro_bias=np.asarray(out["initial_gyro_bias"]),
+        params=params)
+
+
+def accel_bias_comparison(result: AidedReplayResult, log: FlightLog) -> dict | None:
+    """The extended EKF's accelerometer bias against EKF2's ``estimator_sensor_bias``.
+
+    Over the EKF2 samples inside ``flying_intervals`` (estimate interpolated to them),
+    body FRD. Returns None without ``t_bias`` / ``accel_bias_ref``.
+
+    Returns
+    -------
+    dict or None
+        ``samples``; ``rms_error``, ``max_error`` (per axis, m/s^2) over the flight,
+        ``final`` / ``final_ekf2`` / ``final_error`` at the end of the flight (lists of 3).
+    """
+    if "t_bias" not in log or "accel_bias_ref" not in log or "flying_intervals" not in log:
+        return None
+    t = np.asarray(log.t_bias, dtype=float)
+    mask = _flying_mask(t, log.flying_intervals) & (t >= result.time[0]) & (t <= result.time[-1])
+    if not mask.any():
+        return None
+    est = _interp_columns(t[mask], result.time, result.accel_bias_px4)
+    ref = np.asarray(log.accel_bias_ref, dtype=float)[mask]
+    diff = est - ref
+    return {"samples": int(mask.sum()), "rms_error": np.sqrt(np.mean(diff ** 2, axis=0)).tolist(),
+            "max_error": np.max(np.abs(diff), axis=0).tolist(), "final": est[-1].tolist(),
+            "final_ekf2": ref[-1].tolist(), "final_error": diff[-1].tolist()}
 
 
 def _flying_mask(t: np.ndarray, intervals) -> np.ndarray:
@@ -907,6 +1163,8 @@ def compare_to_reference(result: ReplayResult, log) -> dict:
 
 #: Figure files :func:`write_replay_report` writes next to ``report.md``.
 REPLAY_FIGURES = ("angles.png", "gyro_bias.png", "rates.png")
+#: Written too when the log has ``vehicle_local_position`` (the extended EKF ran).
+EXTENDED_FIGURE = "accel_bias.png"
 
 
 def _interp_columns(t_new, t, values) -> np.ndarray:
@@ -960,7 +1218,8 @@ def _bias_comparison(result: ReplayResult, log: FlightLog) -> dict | None:
             "max_error": np.max(np.abs(diff), axis=0).tolist()}
 
 
-def _replay_figures(result: ReplayResult, log: FlightLog, out_dir: Path) -> None:
+def _replay_figures(result: ReplayResult, log: FlightLog, out_dir: Path,
+                    extended: "AidedReplayResult | None" = None) -> list:
     # Figure objects, not pyplot: no GUI backend, nothing left open
     from matplotlib.figure import Figure
 
@@ -981,7 +1240,11 @@ def _replay_figures(result: ReplayResult, log: FlightLog, out_dir: Path) -> None
         if i == 2:
             ref, e = np.unwrap(ref), np.unwrap(e)
         ax.plot(log.t_att, ref * deg, color="k", lw=1.0, label="PX4 EKF2 (vehicle_attitude)")
-        ax.plot(result.time, e * deg, color="C0", lw=0.8, label="quadrobust cascade")
+        ax.plot(result.time, e * deg, color="C0", lw=0.8, label="quadrobust cascade (thesis EKF)")
+        if extended is not None:
+            x = extended.euler_px4[:, i]
+            ax.plot(extended.time, (np.unwrap(x) if i == 2 else x) * deg, color="C3", lw=0.8,
+                    label="quadrobust extended EKF (accel-bias states)")
         ax.set_ylabel(f"{name} [deg]")
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time since log start [s] (grey: flying)")
@@ -996,6 +1259,9 @@ def _replay_figures(result: ReplayResult, log: FlightLog, out_dir: Path) -> None
             ax.plot(log.t_bias, np.asarray(log.gyro_bias_ref)[:, i] * 1e3, "k.-", ms=2, lw=0.8,
                     label="PX4 EKF2 (estimator_sensor_bias)")
         ax.plot(result.time, result.gyro_bias_px4[:, i] * 1e3, color="C0", lw=0.8, label="quadrobust EKF")
+        if extended is not None:
+            ax.plot(extended.time, extended.gyro_bias_px4[:, i] * 1e3, color="C3", lw=0.8,
+                    label="quadrobust extended EKF")
         ax.set_ylabel(f"b_{'xyz'[i]} [mrad/s]")
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time since log start [s]")
@@ -1020,6 +1286,28 @@ def _replay_figures(result: ReplayResult, log: FlightLog, out_dir: Path) -> None
     axes[-1, 1].set_xlabel("time since log start [s]")
     fig.suptitle("Body rates and angular accelerations, FRD")
     fig.savefig(out_dir / "rates.png", dpi=110)
+    written = list(REPLAY_FIGURES)
+    if extended is None:
+        return written
+
+    fig = Figure(figsize=(9, 6), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    sd = np.sqrt(extended.covariance_diagonal[:, 12:15])
+    est = extended.accel_bias_px4
+    for i, ax in enumerate(axes):
+        shade(ax)
+        if "t_bias" in log and "accel_bias_ref" in log:
+            ax.plot(log.t_bias, np.asarray(log.accel_bias_ref)[:, i], "k.-", ms=2, lw=0.8,
+                    label="PX4 EKF2 (estimator_sensor_bias)")
+        ax.plot(extended.time, est[:, i], color="C3", lw=0.8, label="quadrobust extended EKF")
+        ax.fill_between(extended.time, est[:, i] - sd[:, i], est[:, i] + sd[:, i], color="C3", alpha=0.15,
+                        lw=0, label="+- 1 sigma (its covariance)")
+        ax.set_ylabel(f"b_a{'xyz'[i]} [m/s^2]")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time since log start [s]")
+    fig.suptitle("Accelerometer bias, body FRD")
+    fig.savefig(out_dir / EXTENDED_FIGURE, dpi=110)
+    return written + [EXTENDED_FIGURE]
 
 
 def _fmt3(values, scale=1.0, fmt="{:.3f}") -> str:
@@ -1086,18 +1374,27 @@ def write_replay_report(log_path, out_dir, progress: bool | None = None, strict:
         bar.update(1)
         bar.set_description("replay: cascade")
         result = replay(log)
+        extended = None
+        if "t_pos" in log and "pos_ned" in log and "vel_ned" in log and len(log.t_pos):
+            extended = replay_extended(log)
         bar.update(1)
         bar.set_description("replay: compare")
         attitude = compare_to_reference(result, log)
         bias = _bias_comparison(result, log)
         rates = rate_comparison(result, log)
+        ext = None
+        if extended is not None:
+            ext = {"attitude": compare_to_reference(extended, log),
+                   "gyro_bias": _bias_comparison(extended, log),
+                   "accel_bias": accel_bias_comparison(extended, log)}
         bar.update(1)
         bar.set_description("replay: figures")
         out_dir.mkdir(parents=True, exist_ok=True)
-        _replay_figures(result, log, out_dir)
+        figures = _replay_figures(result, log, out_dir, extended)
         bar.update(1)
         bar.set_description("replay: write")
         report = _replay_report_text(log_path, log, result, attitude, bias, rates)
+        report += _extended_report_text(log, extended, ext, attitude)
         path = out_dir / "report.md"
         path.write_text(report)
         summary = {
@@ -1115,7 +1412,8 @@ def write_replay_report(log_path, out_dir, progress: bool | None = None, strict:
             "rates": rates,
             "counters": {k: (float(v) if isinstance(v, float) else int(v))
                          for k, v in result.counters.items()},
-            "figures": list(REPLAY_FIGURES),
+            "figures": figures,
+            "extended_ekf": None if ext is None else _extended_summary(extended, ext),
         }
         (out_dir / "replay.json").write_text(json.dumps(summary, indent=1, allow_nan=False))
         bar.update(1)
@@ -1187,4 +1485,58 @@ def _replay_report_text(log_path, log, result, attitude, bias, rates) -> str:
               f"{int(c['accel_updates_skipped'])} (norm gate); magnetometer used "
               f"{int(c['mag_updates_used'])}, rejected {int(c['mag_updates_rejected'])} "
               f"(reference |B| {float(c['mag_norm_reference']):.3f} G).", ""]
+    return "\n".join(lines)
+
+
+def _extended_summary(extended: AidedReplayResult, ext: dict) -> dict:
+    att = ext["attitude"]
+    out = {"attitude_error_deg": {k: att[k] for k in ("samples", "roll", "pitch", "yaw", "tilt")},
+           "gyro_bias": None if "final_gyro_bias" not in att else {
+               "final": np.asarray(att["final_gyro_bias"]).tolist(),
+               "final_ekf2": np.asarray(att["final_gyro_bias_ref"]).tolist(),
+               "final_error_max": att["gyro_bias_error_max"], "in_flight": ext["gyro_bias"]},
+           "accel_bias": ext["accel_bias"],
+           "accel_bias_final_std": np.sqrt(extended.covariance_diagonal[-1, 12:15]).tolist(),
+           "counters": {k: int(v) for k, v in extended.counters.items()}}
+    return out
+
+
+def _extended_report_text(log, extended, ext, thesis_attitude) -> str:
+    lines = ["## Extended EKF (accelerometer-bias states) beside the thesis EKF", ""]
+    if extended is None:
+        lines += ["- The log has no `vehicle_local_position`: the extended EKF (which needs "
+                  "position/velocity aiding to observe the accelerometer bias) was not run.", ""]
+        return "\n".join(lines)
+    p = extended.params
+    att = ext["attitude"]
+    lines += [
+        "- `BiasAugmentedEkf` (error-state INS: attitude, velocity, position, gyro and accelerometer "
+        "biases) aided by EKF2's own `vehicle_local_position` (so not independent of EKF2 in "
+        "velocity/position), parameters `flight_data.px4_extended_params` from the log's EKF2 "
+        f"settings: accel density {p.accel_noise_density:.3g} m/s^2/sqrt(Hz), accel-bias walk "
+        f"{p.accel_bias_random_walk:.2g} m/s^3/sqrt(Hz), aiding noise {p.velocity_noise_std:g} m/s / "
+        f"{p.position_noise_std:g} m, magnetometer {'fused' if p.use_magnetometer else 'not fused (EKF2 took its heading from vision)'}.",
+        "", "| vs EKF2, in flight | thesis EKF (eq 6.15) | extended EKF |", "|---|---|---|"]
+    for name in ("roll", "pitch"):
+        a, b = thesis_attitude[name], att[name]
+        lines.append(f"| {name} RMS / max / mean [deg] | {a['rms']:.3f} / {a['max']:.3f} / {a['mean']:+.3f} | "
+                     f"{b['rms']:.3f} / {b['max']:.3f} / {b['mean']:+.3f} |")
+    lines.append(f"| yaw RMS (offset removed) [deg] | {thesis_attitude['yaw']['rms']:.3f} | {att['yaw']['rms']:.3f} |")
+    if "final_gyro_bias" in att and "final_gyro_bias" in thesis_attitude:
+        lines.append("| final gyro bias minus EKF2's, x / y / z [mrad/s] | "
+                     f"{_fmt3(thesis_attitude['gyro_bias_error'], 1e3)} | {_fmt3(att['gyro_bias_error'], 1e3)} |")
+    ab = ext["accel_bias"]
+    sd = np.sqrt(extended.covariance_diagonal[-1, 12:15])
+    if ab is not None:
+        lines.append(f"| final accel bias [m/s^2] (EKF2: {_fmt3(ab['final_ekf2'])}) | none (no such states) | "
+                     f"{_fmt3(ab['final'])} (+- {_fmt3(sd)}) |")
+        lines.append(f"| accel bias minus EKF2's in flight, RMS [m/s^2] | | {_fmt3(ab['rms_error'])} |")
+    c = extended.counters
+    lines += ["", "![accelerometer bias](accel_bias.png)", "",
+              f"- Aiding used: velocity {c['velocity_updates_used']} axis updates "
+              f"({c['velocity_updates_rejected']} gated out), position {c['position_updates_used']} "
+              f"({c['position_updates_rejected']} gated out); unaided IMU steps {c['unaided_steps']}. "
+              "The horizontal accelerometer bias is observable only through attitude changes "
+              "(yaw above all); its remaining standard deviation at the end of the log, "
+              f"{_fmt3(sd)} m/s^2, is what this flight could tell.", ""]
     return "\n".join(lines)

@@ -18,8 +18,9 @@ The format
 ``to_dict`` gives one key per field, in declaration order (``field_names``): nested
 params as dicts, enums as their names (``"observer"``), vectors and matrices as
 (nested) lists of floats, and the periodic disturbance as
-``{"series": [{"fundamental", "amplitudes", "phases"}, ...], "gains": 6 rows of one
-gain per series, "offset": 6 floats}`` (the arguments of its constructor).
+``{"series": [{"fundamental", "amplitudes", "phases", "schedule"}, ...], "gains": 6 rows of one
+gain per series, "offset": 6 floats}`` (the arguments of its constructor), and the
+scheduled events (``Scenario.events``) as a list of ScenarioEvent field dicts.
 ``to_json`` wraps that dict as ``{"format": "quadrobust-scenario", "version": 1,
 "scenario": {...}}``; a later version of the format is refused with a message rather
 than misread.
@@ -126,7 +127,7 @@ def params_to_dict(params, path: str | None = None) -> dict:
 def periodic_to_dict(periodic: _core.PeriodicDisturbance) -> dict:
     """A PeriodicDisturbance as ``{"series", "gains", "offset"}`` (its constructor's arguments).
 
-    ``series`` is a list of ``{"fundamental", "amplitudes", "phases"}`` dicts, ``gains``
+    ``series`` is a list of ``{"fundamental", "amplitudes", "phases", "schedule"}`` dicts, ``gains``
     six rows (channels X, Y, Z, phi, theta, psi) of one gain per series, ``offset`` six
     floats. :func:`periodic_from_dict` inverts it exactly.
     """
@@ -376,7 +377,7 @@ def periodic_from_dict(data, path: str = "PeriodicDisturbance") -> _core.Periodi
     raw_series = data.get("series", [])
     if not isinstance(raw_series, list):
         raise ValueError(f"{path}.series ({_describe(raw_series)}) must be a list of dicts "
-                         "with fundamental, amplitudes, phases")
+                         "with fundamental, amplitudes, phases (and optionally schedule)")
     series = []
     for i, entry in enumerate(raw_series):
         where = f"{path}.series[{i}]"

@@ -240,3 +240,37 @@ def test_design_figure_follows_pyplot_convention():
     given = Figure()
     assert design.q_design_figure(DESIGNS["classical"], fig=given) is given
     assert plt.get_fignums() == before
+
+
+def test_design_figure_shows_the_position_loops_margins_for_the_chosen_q():
+    """With scenario=, a fourth panel: the closed position loop with this Q as the
+    acceleration DOB's, its margins annotated (the numbers of fig.loop_analysis)."""
+    s = qr.Scenario.hover()
+    before = repr(s)
+    fig = design.q_design_figure(DESIGNS["thesis N=5 2s=30"], scenario=s)
+    assert repr(s) == before  # the scenario is not changed
+    assert len(fig.axes) == 4 and fig.axes[-1].get_xlabel() == "frequency [rad/s]"
+    loop = fig.loop_analysis
+    box = " ".join(t.get_text() for t in fig.axes[3].texts)
+    assert "X loop with this Q: stable" in box
+    assert f"gain margin {loop.gain_margin_db:.3g} dB" in box
+    assert f"phase margin {loop.phase_margin:.3g} deg" in box
+    assert f"delay margin {1e3 * loop.delay_margin:.3g} ms" in box
+    legend = " ".join(t.get_text() for t in fig.axes[3].get_legend().get_texts())
+    assert f"gain crossover {loop.crossover_frequency:.3g} rad/s" in legend
+    # the chosen Q is what is analysed: the classical DOB leaves the loop better damped
+    classical = design.loop_with_q(DESIGNS["classical"], s)
+    assert classical.phase_margin > 2 * loop.phase_margin
+    assert design.q_design_figure(DESIGNS["classical"]).loop_analysis is None
+    with pytest.raises(TypeError, match="Scenario"):
+        design.loop_with_q(DESIGNS["classical"], "hover")
+
+
+def test_design_figure_flags_an_unstable_loop():
+    s = qr.Scenario.hover()
+    pc = s.position_control
+    qr.set_position_bandwidth(pc, 3.0)  # the regime map's 3 rad/s: every DOB loses the loop
+    s.position_control = pc
+    fig = design.q_design_figure(DESIGNS["classical"], scenario=s)
+    assert not fig.loop_analysis.stable
+    assert "UNSTABLE" in " ".join(t.get_text() for t in fig.axes[3].texts)

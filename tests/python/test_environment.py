@@ -292,7 +292,7 @@ def test_params_helpers():
 
 
 ENVIRONMENT_CLASSES = [q.DrydenParams, q.DrydenTurbulence, q.HarmonicSeries, q.PeriodicDisturbance,
-                       q.WindParams, q.WindField]
+                       q.WindParams, q.WindField, q.FundamentalSchedule, q.PeriodicSampler]
 
 
 @pytest.mark.parametrize("cls", ENVIRONMENT_CLASSES, ids=lambda c: c.__name__)
@@ -512,3 +512,162 @@ def test_rotational_gusts_reach_the_attitude_in_closed_loop():
     print(f"closed-loop body-rate std of (on - off) [rad/s]: 15 kn {diff[15.0]}, 30 kn {diff[30.0]}")
     assert np.all(diff[15.0] > 1e-5)
     np.testing.assert_allclose(diff[30.0] / diff[15.0], 2.0, rtol=0.15)
+
+
+# ------------------------------------------------- drifting fundamental w0(t)
+
+W0 = 12.0
+
+
+def _eq81(schedule, w0=W0, harmonics=10):
+    return q.HarmonicSeries(fundamental=w0, amplitudes=[1.0] * harmonics, schedule=schedule)
+
+
+def _on_x(series):
+    return q.PeriodicDisturbance().add_series(0, series)
+
+
+def _direct(theta, harmonics=10):
+    return sum(np.sin(j * theta) for j in range(1, harmonics + 1))
+
+
+DRIFTS = {
+    "ramp": (q.FundamentalSchedule.ramp(final=20.0, start=1.0, end=4.0),
+             lambda t: np.interp(t, [1.0, 4.0], [W0, 20.0])),
+    "steps": (q.FundamentalSchedule.steps(times=[0.7, 2.2], values=[18.0, 14.0]),
+              lambda t: np.where(t < 0.7, W0, np.where(t < 2.2, 18.0, 14.0))),
+    "wobble": (q.FundamentalSchedule.wobble(amplitude=3.0, rate=2.5, phase=0.3),
+               lambda t: W0 + 3.0 * np.sin(2.5 * t + 0.3)),
+}
+
+
+@pytest.mark.parametrize("name", list(DRIFTS))
+def test_drifting_series_integrates_w0_for_its_phase(name):
+    from scipy import integrate
+    schedule, w0 = DRIFTS[name]
+    d = _on_x(_eq81(schedule))
+    t = np.array([0.35, 1.9, 2.5, 3.99, 5.0])
+    # phase = quadrature of w0(t) (an independent computation), never w0(t) t
+    theta = np.array([integrate.quad(w0, 0.0, ti, points=[0.7, 1.0, 2.2, 4.0], limit=200, epsabs=1e-13)[0]
+                      for ti in t])
+    np.testing.assert_allclose(d.evaluate_series(t)[:, 0], _direct(theta), atol=1e-9)
+    np.testing.assert_allclose([schedule.fundamental_at(W0, ti) for ti in t], w0(t), atol=1e-12)
+    # the naive phase w0(t) t is a different signal (the comparison above can fail)
+    assert np.max(np.abs(d.evaluate_series(t)[:, 0] - _direct(w0(t) * t))) > 0.5
+
+
+@pytest.mark.parametrize("name", list(DRIFTS))
+def test_sampler_equals_evaluate_on_the_stage_grid(name):
+    schedule, _ = DRIFTS[name]
+    d = _on_x(_eq81(schedule)) + q.PeriodicDisturbance.thesis_attitude()
+    spacing, n = 5e-4, 40000  # 20 s of a 1 kHz loop's RK4 stage grid
+    sampler = q.PeriodicSampler(d, spacing)
+    values = np.vstack([sampler.value, sampler.generate(n)])
+    expected = d.evaluate_series(np.arange(n + 1) * spacing)
+    # measured worst 4e-12 here; bound: eps x phase x sum_j j |a_j|, times 10
+    np.testing.assert_allclose(values, expected, rtol=0, atol=2e-11)
+    assert sampler.index == n and sampler.time == pytest.approx(20.0)
+    assert sampler.fundamental(0) == pytest.approx(schedule.fundamental_at(W0, 20.0))
+    assert sampler.fundamental(1) == pytest.approx(30 * np.pi)
+
+
+def test_rotor_locked_follows_the_supplied_speed():
+    locked = _on_x(_eq81(q.FundamentalSchedule.rotor_locked(ratio=0.05), w0=1.0))
+    assert locked.needs_rotor_speed()
+    with pytest.raises(ValueError, match=r"series\[0\]\.schedule\.kind \(rotor_locked\)"):
+        locked.evaluate(0.1)
+    with pytest.raises(ValueError, match="rotor_speed_max"):
+        q.PeriodicSampler(locked, 5e-4)
+    sampler = q.PeriodicSampler(locked, 5e-4, max_rotor_speed=600.0)
+    assert sampler.needs_rotor_speed and math.isnan(sampler.fundamental(0))
+    with pytest.raises(RuntimeError, match="set_rotor_speed"):
+        sampler.advance()
+    with pytest.raises(ValueError, match=r"PeriodicSampler.rotor_speed \(-3\)"):
+        sampler.set_rotor_speed(-3.0)
+    constant = q.PeriodicSampler(_on_x(_eq81(q.FundamentalSchedule(), w0=15.0)), 5e-4)
+    worst = 0.0
+    for _ in range(5000):  # 5 s of a 1 kHz loop: one speed per step, two stage intervals
+        sampler.set_rotor_speed(300.0)
+        a = sampler.generate(2)
+        b = constant.generate(2)
+        worst = max(worst, np.max(np.abs(a - b)))
+    assert worst < 1e-11
+    assert sampler.fundamental(0) == pytest.approx(15.0) and sampler.rotor_speed == 300.0
+
+
+def test_constant_schedule_is_the_default_and_unchanged():
+    hs = q.HarmonicSeries(fundamental=15.0, amplitudes=[1.0] * 10)
+    assert hs.schedule.kind == q.FundamentalKind.constant
+    assert _on_x(hs) == q.PeriodicDisturbance().add_series(0, q.HarmonicSeries(fundamental=15.0, amplitudes=[1.0] * 10))
+    t = np.linspace(0.0, 50.0, 2001)
+    np.testing.assert_array_equal(q.PeriodicDisturbance.thesis().evaluate_series(t)[:, 0],
+                                  _on_x(hs).evaluate_series(t)[:, 0])
+
+
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda: q.FundamentalSchedule(kind="ramp", ramp_final=20.0, ramp_start=2.0, ramp_end=1.0),
+         "FundamentalSchedule.ramp_end (1) must be finite and > ramp_start (2)"),
+        (lambda: q.FundamentalSchedule.ramp(final=-1.0, start=0.0, end=1.0), "FundamentalSchedule.ramp_final (-1)"),
+        (lambda: q.FundamentalSchedule.steps(times=[1.0, 0.5], values=[3.0, 4.0]),
+         "FundamentalSchedule.step_times[1] (0.5) must be > step_times[0] (1)"),
+        (lambda: q.FundamentalSchedule.steps(times=[1.0], values=[0.0]), "FundamentalSchedule.step_values[0] (0)"),
+        (lambda: q.FundamentalSchedule.steps(times=[1.0], values=[]), "FundamentalSchedule.step_times (size 1)"),
+        (lambda: q.FundamentalSchedule.wobble(amplitude=1.0, rate=-1.0), "FundamentalSchedule.wobble_rate (-1)"),
+        (lambda: _eq81(q.FundamentalSchedule.wobble(amplitude=13.0, rate=1.0)),
+         "HarmonicSeries.schedule.wobble_amplitude (13) must be < the series' fundamental (12"),
+        (lambda: q.FundamentalSchedule.rotor_locked(ratio=0.0), "FundamentalSchedule.rotor_ratio (0)"),
+        (lambda: q.FundamentalSchedule(kind="sweep"), "FundamentalKind ('sweep') must be one of"),
+        (lambda: _on_x(_eq81(q.FundamentalSchedule.ramp(final=40.0, start=0.0, end=1.0))).validate_sampling(1e-2),
+         "PeriodicDisturbance.series[0].schedule.ramp_final (40) must keep the highest harmonic 10"),
+        (lambda: _on_x(_eq81(q.FundamentalSchedule.rotor_locked(ratio=0.1), w0=1.0)).validate_sampling(1e-2, 600.0),
+         "PeriodicDisturbance.series[0].schedule.rotor_ratio (0.1)"),
+    ],
+)
+def test_bad_schedules_raise_value_error_naming_the_field(make, field):
+    with pytest.raises(ValueError) as info:
+        make()
+    assert field in str(info.value)
+
+
+def test_drifting_series_round_trips_through_pickle_repr_and_scenario_json():
+    from quadrobust import scenario_io
+    ramp = _eq81(q.FundamentalSchedule.ramp(final=20.0, start=0.0, end=20.0))
+    steps = q.HarmonicSeries(fundamental=30 * np.pi, amplitudes=[2.0] * 5,
+                             schedule=q.FundamentalSchedule.steps(times=[3.0, 6.5], values=[90.0, 100.0]))
+    locked = _eq81(q.FundamentalSchedule.rotor_locked(ratio=0.04), w0=1.0)
+    for series in (ramp, steps, locked):
+        for clone in (pickle.loads(pickle.dumps(series)), copy.deepcopy(series),
+                      eval(repr(series), {n: getattr(q, n) for n in ("HarmonicSeries", "FundamentalSchedule",
+                                                                      "FundamentalKind")})):
+            assert clone == series and clone.schedule == series.schedule
+    assert ramp != _eq81(q.FundamentalSchedule.ramp(final=20.0, start=0.0, end=21.0))
+    periodic = (q.PeriodicDisturbance().add_series(ramp, gains=[1, 1, 1, 0, 0, 0])
+                .add_series(steps, gains=[0, 0, 0, 1, 1, 1]).add_series(2, locked, 0.5))
+    assert scenario_io.periodic_from_dict(scenario_io.periodic_to_dict(periodic)) == periodic
+    sc = q.Scenario.hover()
+    sc.periodic = q.PeriodicDisturbance().add_series(ramp, gains=[1, 1, 1, 0, 0, 0]).add_series(steps, [0, 0, 0, 1, 1, 1])
+    text = scenario_io.scenario_to_json(sc)
+    assert '"kind": "ramp"' in text and '"step_values"' in text
+    back = scenario_io.scenario_from_json(text)
+    assert back.periodic == sc.periodic
+    # In-place edits through the nested attribute reach the series.
+    ramp.schedule.ramp_end = 30.0
+    assert ramp.schedule.ramp_end == 30.0
+
+
+def test_drifting_ramp_flies_in_the_closed_loop():
+    # The loop samples D with PeriodicSampler, so a ramp needs no loop change: before the
+    # ramp starts the run is bit-identical to the constant-w0 one, after it it is not.
+    base = q.Scenario.hover()
+    base.duration = 1.0
+    base.periodic = _on_x(_eq81(q.FundamentalSchedule()))
+    drifting = copy.deepcopy(base)
+    drifting.periodic = _on_x(_eq81(q.FundamentalSchedule.ramp(final=20.0, start=0.5, end=0.9)))
+    a, b = q.simulate(base), q.simulate(drifting)
+    t = np.asarray(a.time)
+    before, after = t < 0.5, t > 0.6
+    assert np.array_equal(np.asarray(a.position)[before], np.asarray(b.position)[before])
+    assert np.array_equal(np.asarray(a.disturbance)[before], np.asarray(b.disturbance)[before])
+    assert np.max(np.abs(np.asarray(a.disturbance)[after, 0] - np.asarray(b.disturbance)[after, 0])) > 1.0

@@ -235,3 +235,129 @@ def test_replay_result_frames_and_dataframe(log, replayed):
     assert np.allclose(replayed.initial_euler[:2], tilt[:2])
     ref_start = fd.replay(log, initial_yaw="reference")
     assert ref_start.initial_euler[2] == pytest.approx(fd.euler_px4_to_ours(log.euler_ref[0])[2])
+
+
+# ---- the bias-augmented (aided inertial) EKF ----
+
+@pytest.mark.parametrize("field, value", [
+    ("accel_noise_density", 0.0),
+    ("accel_bias_random_walk", -1e-4),
+    ("velocity_noise_std", 0.0),
+    ("position_gate", -1.0),
+    ("aiding_timeout", 0.0),
+    ("initial_accel_bias_std", 0.0),
+    ("accel_bias_limit", float("nan")),
+])
+def test_extended_ekf_bad_params_raise_value_error_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=rf"BiasAugmentedEkfParams\.{field}"):
+        qr.BiasAugmentedEkfParams(**{field: value})
+    p = fd.px4_extended_params()
+    with pytest.raises(ValueError, match=rf"BiasAugmentedEkfParams\.{field}"):
+        setattr(p, field, value)
+        qr.BiasAugmentedEkf(p)
+
+
+def test_extended_replay_refuses_bad_aiding_and_logs_without_it(log):
+    params = fd.px4_extended_params(log)
+    t, g, a = log.t_imu[:50], fd.frd_to_flu(log.gyro[:50]), fd.frd_to_flu(log.accel[:50])
+    with pytest.raises(ValueError, match=r"replay_flight_log_aided: aid_position / aid_velocity have 3 / 2 rows; "
+                                         r"t_aid has 3"):
+        qr.replay_flight_log_aided(params, t, g, a, np.zeros(0), np.zeros((0, 3)), np.arange(3.0),
+                                   np.zeros((3, 3)), np.zeros((2, 3)))
+    with pytest.raises(ValueError, match=r"t_aid must be non-decreasing"):
+        qr.replay_flight_log_aided(params, t, g, a, np.zeros(0), np.zeros((0, 3)), np.array([0.0, 2.0, 1.0]),
+                                   np.zeros((3, 3)), np.zeros((3, 3)))
+    no_aiding = {k: v for k, v in log.arrays.items() if k not in ("t_pos", "pos_ned", "vel_ned", "pos_valid")}
+    with pytest.raises(ValueError, match="vehicle_local_position"):
+        fd.replay_extended(no_aiding)
+
+
+def _synthetic_hover(bias, duration=150.0, dt=0.005, seed=3):
+    """A vehicle held in place while it rolls, pitches and turns (a full turn per ~60 s):
+    exact gyro (the mean rate over each interval) and specific force plus constant biases
+    and white noise, our frames; aiding: zero velocity and the fixed position at 10 Hz."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(1, int(duration / dt) + 1) * dt
+    tm = t - 0.5 * dt
+
+    def euler(s):
+        return np.stack([np.radians(8) * np.sin(0.5 * s), np.radians(6) * np.sin(0.7 * s + 0.4), 0.1 * s], 1)
+
+    def rates(s):  # omega = W(Theta) Theta'
+        e = euler(s)
+        ed = np.stack([np.radians(8) * 0.5 * np.cos(0.5 * s), np.radians(6) * 0.7 * np.cos(0.7 * s + 0.4),
+                       np.full_like(s, 0.1)], 1)
+        sf, cf, st, ct = np.sin(e[:, 0]), np.cos(e[:, 0]), np.sin(e[:, 1]), np.cos(e[:, 1])
+        return np.stack([ed[:, 0] - st * ed[:, 2], cf * ed[:, 1] + sf * ct * ed[:, 2],
+                         -sf * ed[:, 1] + cf * ct * ed[:, 2]], 1)
+
+    e = euler(tm)
+    sf, cf, st, ct = np.sin(e[:, 0]), np.cos(e[:, 0]), np.sin(e[:, 1]), np.cos(e[:, 1])
+    g = 9.80665
+    accel = g * np.stack([-st, sf * ct, cf * ct], 1) + bias + 0.05 * rng.standard_normal((len(t), 3))
+    gyro = rates(tm) + np.array([0.003, -0.002, 0.001]) + 2e-3 * rng.standard_normal((len(t), 3))
+    t_aid = t[19::20]
+    aid_pos = np.tile([0.0, 0.0, 1.0], (len(t_aid), 1)) + 0.02 * rng.standard_normal((len(t_aid), 3))
+    aid_vel = 0.02 * rng.standard_normal((len(t_aid), 3))
+    return t, gyro, accel, t_aid, aid_pos, aid_vel, euler(t)
+
+
+def test_synthetic_accel_biases_recovered_by_the_extended_ekf_not_by_the_thesis_ekf():
+    bias = np.array([0.12, -0.15, 0.08])
+    t, gyro, accel, t_aid, aid_pos, aid_vel, truth = _synthetic_hover(bias)
+    start = np.array(qr.euler_from_gravity(accel[0]))  # carries the bias as a tilt error
+    start[2] = truth[0, 2]
+    params = qr.BiasAugmentedEkfParams(gyro_noise_density=2e-3 * math.sqrt(0.005),
+                                       accel_noise_density=0.05 * math.sqrt(0.005),
+                                       velocity_noise_std=0.02, position_noise_std=0.02,
+                                       initial_gyro_bias_std=0.01, use_magnetometer=False)
+    none = np.zeros(0), np.zeros((0, 3))
+    ext = qr.replay_flight_log_aided(params, t, gyro, accel, *none, t_aid, aid_pos, aid_vel, initial_euler=start)
+    thesis_params = qr.CascadeEstimatorParams()
+    thesis_params.ekf.gyro_noise_density = params.gyro_noise_density
+    thesis_params.ekf.use_magnetometer = False
+    thesis_params.rate.steady_state_gain = False
+    thesis = qr.replay_flight_log(thesis_params, t, gyro, accel, *none, initial_euler=start)
+    late = t > 75.0
+    est = ext["accel_bias"][-1]
+    err_ext = ext["euler"][late, :2] - truth[late, :2]
+    err_thesis = thesis["euler"][late, :2] - truth[late, :2]
+    print(f"\nsynthetic hover: accel bias {np.round(est, 4)} (true {bias}); roll/pitch mean error "
+          f"extended {np.degrees(err_ext.mean(0)).round(3)}, thesis {np.degrees(err_thesis.mean(0)).round(3)} deg")
+    np.testing.assert_allclose(est, bias, rtol=0.10)
+    # the thesis EKF reads b as gravity: roll off by b_y / g, pitch by -b_x / g
+    np.testing.assert_allclose(err_thesis.mean(0), [bias[1] / 9.80665, -bias[0] / 9.80665], rtol=0.25)
+    assert np.all(np.abs(err_ext.mean(0)) < 0.1 * np.abs(err_thesis.mean(0)))
+    assert ext["aided"][late].all() and ext["velocity_updates_rejected"] == 0
+
+
+@pytest.fixture(scope="module")
+def extended(log):
+    return fd.replay_extended(log)
+
+
+def test_extended_ekf_on_the_px4_log_against_ekf2(log, replayed, extended):
+    """The real-flight figures (regression checks with margins; README for the goals)."""
+    c, th = fd.compare_to_reference(extended, log), fd.compare_to_reference(replayed, log)
+    ab = fd.accel_bias_comparison(extended, log)
+    sd = np.sqrt(extended.covariance_diagonal[-1, 12:15])
+    print(f"\nextended EKF vs EKF2: roll {c['roll']['rms']:.3f} / {c['roll']['max']:.3f} deg RMS / max "
+          f"(mean {c['roll']['mean']:+.3f}), pitch {c['pitch']['rms']:.3f} / {c['pitch']['max']:.3f}; thesis EKF "
+          f"roll {th['roll']['rms']:.3f} / {th['roll']['max']:.3f}, pitch {th['pitch']['rms']:.3f} / "
+          f"{th['pitch']['max']:.3f}\n  final gyro bias error {np.array2string(c['gyro_bias_error'], precision=6)} "
+          f"rad/s; final accel bias {np.round(ab['final'], 4)} vs EKF2 {np.round(ab['final_ekf2'], 4)} m/s^2 "
+          f"(+- {np.round(sd, 3)}); counters {extended.counters}")
+    # measured 0.332 / 0.671 and 0.289 / 0.504 deg
+    assert c["roll"]["rms"] < 0.40 and c["pitch"]["rms"] < 0.35
+    assert c["roll"]["max"] < 1.0 and c["pitch"]["max"] < 1.0
+    # the thesis EKF's steady roll offset (-0.40 deg, EKF2's accel-bias) mostly removed
+    assert abs(c["roll"]["mean"]) < 0.5 * abs(th["roll"]["mean"])
+    assert c["roll"]["rms"] < 0.8 * th["roll"]["rms"] and c["roll"]["max"] < 0.6 * th["roll"]["max"]
+    # biases: measured final gyro error (0.07, 0.30, -0.70) mrad/s, accel (0.033, 0.041, 0.005) m/s^2
+    assert c["gyro_bias_error_max"] < 1e-3
+    assert np.all(np.abs(ab["final_error"]) < [0.06, 0.06, 0.02])
+    # the horizontal bias is weakly observable on this flight (13 deg of yaw change) and
+    # the filter says so; the vertical one is well observed
+    assert np.all(sd[:2] > 0.05) and sd[2] < 0.02
+    assert extended.counters["velocity_updates_rejected"] == 0 and extended.counters["accel_bias_limited"] == 0
+    assert extended.aided[extended.time > 1.0].all()

@@ -371,3 +371,147 @@ def test_discrete_response_matches_scipy_first_order_hold(name):
     a, b, c, d = _modal_state_space(**kwargs)
     hc = np.array([(c @ np.linalg.solve(1j * x * np.eye(a.shape[0]) - a, b) + d)[0, 0] for x in w[1:]])
     np.testing.assert_allclose(f.response(w[1:]), hc, rtol=1e-9)
+
+
+# ---- retune (issue 14) and the design cache (issue 16)
+
+RETUNE_CASES = {
+    "thesis N=5": (dict(kind="thesis", cutoff=10.0, fundamental=15.0, n_bandpass=5, bandwidth=20.0),
+                   [16.0, 12.5, 30.0, 15.0]),
+    # Table 8.5: 2 sigma = 30 with a floor merges corners at w0 = 15 (order 5, else 11).
+    "thesis Table 8.5": (dict(kind="thesis", cutoff=10.0, fundamental=15.0, n_bandpass=5, bandwidth=30.0,
+                              lower_corner_floor=1.0), [15.5, 15.0, 7.5, 20.0]),
+    "notch N=5": (dict(kind="notch", cutoff=10.0, fundamental=15.0, n_bandpass=5, bandwidth=20.0),
+                  [16.0, 12.5, 30.0, 15.0]),
+    "notch attitude": (dict(kind="notch", cutoff=10.0, fundamental=W_ATT, n_bandpass=5, bandwidth=20.0),
+                       [80.0, 100.0, W_ATT]),
+}
+OMEGAS = np.array([0.0, 0.5, 7.0, 15.0, 31.0, 94.2, 300.0, 1500.0])
+
+
+def _close(a, b, tol=1e-12):
+    a, b = np.asarray(a), np.asarray(b)
+    return np.all(np.abs(a - b) <= tol * np.maximum(1.0, np.abs(b)))
+
+
+@pytest.mark.parametrize("name", sorted(RETUNE_CASES))
+@pytest.mark.parametrize("derivative", [False, True])
+def test_retune_equals_a_fresh_design(name, derivative):
+    design, sequence = RETUNE_CASES[name]
+    f = q.QFilter(**design, derivative=derivative)
+    f.filter(np.sin(0.05 * np.arange(100)))
+    orders = set()
+    for w0 in sequence:
+        f.retune(w0)
+        fresh = q.QFilter(**{**design, "fundamental": w0}, derivative=derivative)
+        assert f.params.fundamental == w0
+        assert f.order == fresh.order
+        orders.add(f.order)
+        assert _close(f.poles(), fresh.poles())
+        assert _close(f.discrete_poles(), fresh.discrete_poles())
+        assert _close(f.discrete_response(OMEGAS), fresh.discrete_response(OMEGAS))
+        assert _close(f.realised_response(OMEGAS), fresh.realised_response(OMEGAS))
+        assert _close(f.response(OMEGAS), fresh.response(OMEGAS))
+        # retune + reset(u0) runs as a fresh filter reset(u0)
+        f.reset(0.8)
+        fresh.reset(0.8)
+        u = np.cos(0.3 * np.arange(150))
+        assert _close(f.filter(u), fresh.filter(u))
+    if name == "thesis Table 8.5":
+        assert {5, 11} <= orders  # the order followed w0: 11 at 15.5, 5 at 15 (corners merged)
+
+
+@pytest.mark.parametrize("name", sorted(RETUNE_CASES))
+@pytest.mark.parametrize("derivative", [False, True])
+def test_retune_keeps_the_output_continuous(name, derivative):
+    """Jump J = |y_retuned - y_kept| on the first step after a retune (same input u_n):
+    J = |F' - F| |u_n - u_{n-1}| (F the feedthrough), so 0 for a held input and below
+    the input's step (Q) or the step over dt (s Q)."""
+    design, _ = RETUNE_CASES[name]
+    rng = np.random.default_rng(14)
+    dt = 1e-3
+    f = q.QFilter(**design, derivative=derivative)
+    u_last, t = 0.0, 0
+    for _ in range(25):
+        w0 = design["fundamental"] * rng.uniform(0.8, 1.25)
+        # a random walk plus the current fundamental, so every mode is excited
+        n = int(rng.integers(1, 80))
+        walk = u_last + 0.05 * rng.normal(0.0, 1.0, n).cumsum()
+        drive = walk + 0.3 * np.sin(f.params.fundamental * dt * (t + np.arange(n)))
+        t += n
+        f.filter(drive)
+        u_last = float(drive[-1])
+        feed_before = q.QFilter(**{**design, "fundamental": f.params.fundamental}, derivative=derivative).update(1.0)
+        feed_after = q.QFilter(**{**design, "fundamental": w0}, derivative=derivative).update(1.0)
+        for step in (0.0, float(rng.normal(0.0, 0.5))):
+            kept, moved = copy.copy(f), copy.copy(f)
+            moved.retune(w0)
+            y_kept, y_moved = kept.update(u_last + step), moved.update(u_last + step)
+            jump = abs(y_moved - y_kept)
+            scale = max(1.0, abs(y_kept))
+            assert jump == pytest.approx(abs(feed_after - feed_before) * abs(step), abs=1e-9 * scale)
+            assert jump <= (abs(step) / dt if derivative else abs(step)) + 1e-9 * scale
+        f.retune(w0)
+
+
+def test_retune_rejects_other_kinds_and_bad_fundamentals_unchanged():
+    with pytest.raises(ValueError, match="binomial"):
+        q.QFilter(kind="binomial", order=2).retune(20.0)
+    tf = q.QFilter(q.QFilterParams(kind="transfer_function", numerator=[100.0], denominator=[1.0, 20.0, 100.0]), 1e-3)
+    with pytest.raises(ValueError, match="transfer_function"):
+        tf.retune(20.0)
+    f = q.QFilter(kind="notch", fundamental=15.0, n_bandpass=5, bandwidth=20.0)
+    f.filter(np.sin(0.1 * np.arange(50)))
+    before = copy.copy(f)
+    for bad, field in ((-1.0, "fundamental"), (float("nan"), "fundamental"), (10.0, "bandwidth"),
+                       (650.0, "n_bandpass")):
+        with pytest.raises(ValueError, match=field):
+            f.retune(bad)
+    assert f.params.fundamental == 15.0
+    u = np.cos(0.2 * np.arange(60))
+    assert np.array_equal(f.filter(u), before.filter(u))
+
+
+@pytest.fixture
+def fresh_cache():
+    q.QFilter.cache_set_enabled(True)
+    q.QFilter.cache_clear()
+    yield
+    q.QFilter.cache_set_enabled(True)
+    q.QFilter.cache_clear()
+
+
+@pytest.mark.parametrize("name", sorted(DESIGNS))
+def test_cached_filters_are_bit_identical(name, fresh_cache):
+    u = np.sin(0.37 * np.arange(300)) + 0.01 * np.arange(300)
+    for derivative in (False, True):
+        q.QFilter.cache_set_enabled(False)
+        fresh = q.QFilter(**DESIGNS[name], derivative=derivative).filter(u)
+        q.QFilter.cache_set_enabled(True)
+        stats = q.QFilter.cache_stats()
+        first = q.QFilter(**DESIGNS[name], derivative=derivative).filter(u)
+        second = q.QFilter(**DESIGNS[name], derivative=derivative).filter(u)
+        after = q.QFilter.cache_stats()
+        assert after["misses"] == stats["misses"] + 1 and after["hits"] == stats["hits"] + 1
+        assert np.array_equal(first, fresh) and np.array_equal(second, fresh)
+
+
+def test_design_cache_controls_and_prototype_isolation(fresh_cache):
+    design = RETUNE_CASES["thesis Table 8.5"][0]
+    u = np.cos(0.2 * np.arange(200))
+    q.QFilter.cache_set_enabled(False)
+    assert not q.QFilter.cache_enabled()
+    reference = q.QFilter(**design).filter(u)
+    assert q.QFilter.cache_stats()["entries"] == 0  # nothing stored while off
+    q.QFilter.cache_set_enabled(True)
+    a = q.QFilter(**design)
+    a.retune(17.0)  # must not touch the cached prototype
+    a.filter(u)
+    b = q.QFilter(**design)
+    assert b.params.fundamental == 15.0
+    assert np.array_equal(b.filter(u), reference)
+    stats = q.QFilter.cache_stats()
+    assert stats["entries"] == 1 and stats["hits"] == 1 and stats["states"] == b.order
+    assert stats["max_entries"] >= 1 and stats["max_states"] >= stats["states"]
+    q.QFilter.cache_clear()
+    assert q.QFilter.cache_stats() == {**stats, "hits": 0, "misses": 0, "entries": 0, "states": 0}

@@ -141,7 +141,11 @@ def test_to_dict_is_plain_json_data_in_field_order():
     assert d["reference"]["center"] == list(s.reference.center)
     periodic = d["periodic"]
     assert list(periodic) == ["series", "gains", "offset"]
-    assert periodic["series"][0] == {"fundamental": 15.0, "amplitudes": [1.0] * 10, "phases": []}
+    assert periodic["series"][0] == {
+        "fundamental": 15.0, "amplitudes": [1.0] * 10, "phases": [],
+        "schedule": {"kind": "constant", "ramp_final": 0.0, "ramp_start": 0.0, "ramp_end": 0.0,
+                     "step_times": [], "step_values": [], "wobble_amplitude": 0.0,
+                     "wobble_rate": 0.0, "wobble_phase": 0.0, "rotor_ratio": 1.0}}
     assert len(periodic["gains"]) == 6 and all(len(row) == 2 for row in periodic["gains"])
 
     def plain(value):

@@ -191,3 +191,32 @@ def test_esc_status_rpm_columns():
     np.testing.assert_array_equal(rpm[0], [1000.0, 2000.0, 3000.0, 4000.0])
     data["esc_count"] = np.zeros(n, dtype=int)  # no ESC telemetry: an empty column set
     assert fd._esc_arrays(data, t0)[1].shape == (n, 0)
+
+
+def test_replay_cli_writes_both_estimators_numbers(tmp_path):
+    """`quadrobust replay LOG.ulg` runs the thesis cascade and the extended EKF side by side."""
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "replay"
+    done = subprocess.run([sys.executable, "-m", "quadrobust", "replay", str(ULG), "--out", str(out),
+                           "--no-progress"], capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    report = (out / "report.md").read_text()
+    for needle in ("## Extended EKF (accelerometer-bias states) beside the thesis EKF",
+                   "| thesis EKF (eq 6.15) | extended EKF |", "| roll RMS / max / mean [deg] |",
+                   "final accel bias", "![accelerometer bias](accel_bias.png)"):
+        assert needle in report, needle
+    assert (out / "accel_bias.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = json.loads((out / "replay.json").read_text())
+    ext = summary["extended_ekf"]
+    assert "accel_bias.png" in summary["figures"]
+    # the same numbers as the in-process replay of the same file
+    log = fd.load_ulog(ULG)
+    c = fd.compare_to_reference(fd.replay_extended(log), log)
+    for axis in ("roll", "pitch"):
+        assert ext["attitude_error_deg"][axis]["rms"] == pytest.approx(c[axis]["rms"], rel=1e-12)
+    assert summary["attitude_error_deg"]["roll"]["rms"] > ext["attitude_error_deg"]["roll"]["rms"]
+    assert len(ext["accel_bias"]["final"]) == 3 and ext["accel_bias"]["samples"] > 100
+    assert ext["counters"]["velocity_updates_used"] > 2000

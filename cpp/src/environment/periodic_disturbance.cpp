@@ -1,5 +1,6 @@
 #include "quadrobust/environment/periodic_disturbance.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -49,6 +50,237 @@ void require_channel(int channel) {
 
 }  // namespace
 
+// ---------------------------------------------------------------- FundamentalSchedule
+
+const char* to_string(FundamentalKind kind) {
+  switch (kind) {
+    case FundamentalKind::constant: return "constant";
+    case FundamentalKind::ramp: return "ramp";
+    case FundamentalKind::steps: return "steps";
+    case FundamentalKind::wobble: return "wobble";
+    case FundamentalKind::rotor_locked: return "rotor_locked";
+  }
+  return "unknown";
+}
+
+namespace {
+
+void validate_schedule(const FundamentalSchedule& s, const std::string& owner) {
+  // Every field finite, whichever kind is active (an inactive field is kept, not ignored
+  // silently when it is garbage).
+  require_finite(owner, "ramp_final", s.ramp_final);
+  require_finite(owner, "ramp_start", s.ramp_start);
+  require_finite(owner, "ramp_end", s.ramp_end);
+  for (std::size_t i = 0; i < s.step_times.size(); ++i) {
+    require_finite(owner, "step_times[" + std::to_string(i) + "]", s.step_times[i]);
+  }
+  for (std::size_t i = 0; i < s.step_values.size(); ++i) {
+    require_finite(owner, "step_values[" + std::to_string(i) + "]", s.step_values[i]);
+  }
+  require_finite(owner, "wobble_amplitude", s.wobble_amplitude);
+  require_finite(owner, "wobble_rate", s.wobble_rate);
+  require_finite(owner, "wobble_phase", s.wobble_phase);
+  require_finite(owner, "rotor_ratio", s.rotor_ratio);
+  switch (s.kind) {
+    case FundamentalKind::constant:
+      break;
+    case FundamentalKind::ramp:
+      require_positive(owner, "ramp_final", s.ramp_final);
+      require_nonnegative(owner, "ramp_start", s.ramp_start);
+      require_greater(owner, "ramp_end", s.ramp_end, s.ramp_start, "ramp_start");
+      break;
+    case FundamentalKind::steps:
+      if (s.step_times.empty() || s.step_times.size() != s.step_values.size()) {
+        throw std::invalid_argument(owner + ".step_times (size " + std::to_string(s.step_times.size()) +
+                                    ") must be non-empty and have the size of step_values (" +
+                                    std::to_string(s.step_values.size()) + ")");
+      }
+      for (std::size_t i = 0; i < s.step_times.size(); ++i) {
+        const std::string idx = "[" + std::to_string(i) + "]";
+        require_nonnegative(owner, "step_times" + idx, s.step_times[i]);
+        if (i > 0 && !(s.step_times[i] > s.step_times[i - 1])) {
+          throw_invalid_field(owner, "step_times" + idx, s.step_times[i],
+                              "be > step_times[" + std::to_string(i - 1) + "] (" +
+                                  format_value(s.step_times[i - 1]) + "): strictly increasing");
+        }
+        require_positive(owner, "step_values" + idx, s.step_values[i]);
+      }
+      break;
+    case FundamentalKind::wobble:
+      require_nonnegative(owner, "wobble_amplitude", s.wobble_amplitude);
+      require_positive(owner, "wobble_rate", s.wobble_rate);
+      break;
+    case FundamentalKind::rotor_locked:
+      require_positive(owner, "rotor_ratio", s.rotor_ratio);
+      break;
+  }
+}
+
+[[noreturn]] void refuse_rotor_locked(const char* what) {
+  throw std::invalid_argument(
+      std::string("FundamentalSchedule.kind (rotor_locked): ") + what +
+      " needs the rotor speed, which only the closed loop knows; sample a rotor-locked "
+      "disturbance with PeriodicSampler and set_rotor_speed()");
+}
+
+/// integral over [u, v] (u <= v) of the ramp's linear piece w(t) = a + slope (t - t0):
+/// the trapezoid rule is exact for a linear integrand.
+double linear_integral(double a, double slope, double t0, double u, double v) {
+  return (v - u) * (a + 0.5 * slope * ((u - t0) + (v - t0)));
+}
+
+}  // namespace
+
+void FundamentalSchedule::validate() const { validate_schedule(*this, "FundamentalSchedule"); }
+
+void FundamentalSchedule::validate_for(double base, const std::string& owner) const {
+  validate_schedule(*this, owner);
+  if (kind == FundamentalKind::wobble && !(wobble_amplitude < base)) {
+    throw_invalid_field(owner, "wobble_amplitude", wobble_amplitude,
+                        "be < the series' fundamental (" + format_value(base) +
+                            " rad/s) so that w0(t) = fundamental + amplitude sin(...) stays > 0");
+  }
+}
+
+double FundamentalSchedule::fundamental_at(double base, double t) const {
+  switch (kind) {
+    case FundamentalKind::constant:
+      return base;
+    case FundamentalKind::ramp:
+      if (t <= ramp_start) return base;
+      if (t >= ramp_end) return ramp_final;
+      return base + (ramp_final - base) * (t - ramp_start) / (ramp_end - ramp_start);
+    case FundamentalKind::steps: {
+      double w = base;
+      for (std::size_t i = 0; i < step_times.size() && step_times[i] <= t; ++i) w = step_values[i];
+      return w;
+    }
+    case FundamentalKind::wobble:
+      return base + wobble_amplitude * std::sin(wobble_rate * t + wobble_phase);
+    case FundamentalKind::rotor_locked:
+      break;
+  }
+  refuse_rotor_locked("FundamentalSchedule.fundamental_at(t)");
+}
+
+double FundamentalSchedule::phase_increment(double base, double t_begin, double t_end) const {
+  if (t_end < t_begin) return -phase_increment(base, t_end, t_begin);
+  switch (kind) {
+    case FundamentalKind::constant:
+      return base * (t_end - t_begin);
+    case FundamentalKind::ramp: {
+      // Three pieces: base on (-inf, start], the line on [start, end], final on [end, inf).
+      const double slope = (ramp_final - base) / (ramp_end - ramp_start);
+      double sum = 0.0;
+      if (t_begin < ramp_start) sum += base * (std::min(t_end, ramp_start) - t_begin);
+      const double u = std::max(t_begin, ramp_start), v = std::min(t_end, ramp_end);
+      if (u < v) sum += linear_integral(base, slope, ramp_start, u, v);
+      if (t_end > ramp_end) sum += ramp_final * (t_end - std::max(t_begin, ramp_end));
+      return sum;
+    }
+    case FundamentalKind::steps: {
+      // Segment i (0..n) holds value_i on [start_i, end_i): start_0 = -inf, value_0 = base.
+      double sum = 0.0;
+      const std::size_t n = step_times.size();
+      for (std::size_t i = 0; i <= n; ++i) {
+        const double start = i == 0 ? t_begin : std::max(t_begin, step_times[i - 1]);
+        const double end = i == n ? t_end : std::min(t_end, step_times[i]);
+        if (start < end) sum += (i == 0 ? base : step_values[i - 1]) * (end - start);
+      }
+      return sum;
+    }
+    case FundamentalKind::wobble: {
+      // integral of A sin(r t + p) over [t0, t1] = (A / r) (cos(r t0 + p) - cos(r t1 + p))
+      //   = (2 A / r) sin(r (t1 - t0) / 2) sin(r (t0 + t1) / 2 + p)   (no cancellation)
+      const double half = 0.5 * wobble_rate * (t_end - t_begin);
+      const double mid = 0.5 * wobble_rate * (t_begin + t_end) + wobble_phase;
+      double s_half, c_half, s_mid, c_mid;
+      fast_sincos(half, s_half, c_half);
+      fast_sincos(mid, s_mid, c_mid);
+      return base * (t_end - t_begin) + 2.0 * wobble_amplitude / wobble_rate * s_half * s_mid;
+    }
+    case FundamentalKind::rotor_locked:
+      break;
+  }
+  refuse_rotor_locked("FundamentalSchedule.phase_increment");
+}
+
+double FundamentalSchedule::phase_at(double base, double t) const {
+  if (kind == FundamentalKind::rotor_locked) refuse_rotor_locked("FundamentalSchedule.phase_at(t)");
+  return phase_increment(base, 0.0, t);
+}
+
+double FundamentalSchedule::max_fundamental(double base, double max_rotor_speed) const {
+  switch (kind) {
+    case FundamentalKind::constant:
+      return base;
+    case FundamentalKind::ramp:
+      return std::max(base, ramp_final);
+    case FundamentalKind::steps: {
+      double w = base;
+      for (double v : step_values) w = std::max(w, v);
+      return w;
+    }
+    case FundamentalKind::wobble:
+      return base + wobble_amplitude;
+    case FundamentalKind::rotor_locked:
+      return rotor_ratio * max_rotor_speed;
+  }
+  return base;
+}
+
+std::vector<double> FundamentalSchedule::breakpoints() const {
+  if (kind == FundamentalKind::ramp) return {ramp_start, ramp_end};
+  if (kind == FundamentalKind::steps) return step_times;
+  return {};
+}
+
+FundamentalSchedule FundamentalSchedule::ramp(double final_fundamental, double start, double end) {
+  FundamentalSchedule s;
+  s.kind = FundamentalKind::ramp;
+  s.ramp_final = final_fundamental;
+  s.ramp_start = start;
+  s.ramp_end = end;
+  s.validate();
+  return s;
+}
+
+FundamentalSchedule FundamentalSchedule::steps(std::vector<double> times, std::vector<double> values) {
+  FundamentalSchedule s;
+  s.kind = FundamentalKind::steps;
+  s.step_times = std::move(times);
+  s.step_values = std::move(values);
+  s.validate();
+  return s;
+}
+
+FundamentalSchedule FundamentalSchedule::wobble(double amplitude, double rate, double phase) {
+  FundamentalSchedule s;
+  s.kind = FundamentalKind::wobble;
+  s.wobble_amplitude = amplitude;
+  s.wobble_rate = rate;
+  s.wobble_phase = phase;
+  s.validate();
+  return s;
+}
+
+FundamentalSchedule FundamentalSchedule::rotor_locked(double ratio) {
+  FundamentalSchedule s;
+  s.kind = FundamentalKind::rotor_locked;
+  s.rotor_ratio = ratio;
+  s.validate();
+  return s;
+}
+
+bool FundamentalSchedule::operator==(const FundamentalSchedule& o) const {
+  return kind == o.kind && ramp_final == o.ramp_final && ramp_start == o.ramp_start &&
+         ramp_end == o.ramp_end && step_times == o.step_times && step_values == o.step_values &&
+         wobble_amplitude == o.wobble_amplitude && wobble_rate == o.wobble_rate &&
+         wobble_phase == o.wobble_phase && rotor_ratio == o.rotor_ratio;
+}
+
+// ---------------------------------------------------------------- HarmonicSeries
+
 void HarmonicSeries::validate() const {
   constexpr const char* owner = "HarmonicSeries";
   require_positive(owner, "fundamental", fundamental);
@@ -63,11 +295,15 @@ void HarmonicSeries::validate() const {
   for (std::size_t j = 0; j < phases.size(); ++j) {
     require_finite(owner, "phases[" + std::to_string(j) + "]", phases[j]);
   }
+  schedule.validate_for(fundamental, "HarmonicSeries.schedule");
 }
 
 double HarmonicSeries::evaluate(double t) const {
-  const double s1 = std::sin(fundamental * t);
-  const double c1 = std::cos(fundamental * t);
+  // The constant kind keeps its historical expression w0 t (bit-identical results).
+  const double theta = schedule.kind == FundamentalKind::constant ? fundamental * t
+                                                                   : schedule.phase_at(fundamental, t);
+  const double s1 = std::sin(theta);
+  const double c1 = std::cos(theta);
   double s = s1;
   double c = c1;
   double acc = 0.0;
@@ -89,7 +325,7 @@ HarmonicSeries HarmonicSeries::sine(double amplitude, double frequency, double p
 
 bool HarmonicSeries::operator==(const HarmonicSeries& other) const {
   return fundamental == other.fundamental && amplitudes == other.amplitudes &&
-         phases == other.phases;
+         phases == other.phases && schedule == other.schedule;
 }
 
 PeriodicDisturbance::PeriodicDisturbance() : gains_(6, 0) {}
@@ -121,12 +357,83 @@ PeriodicDisturbance::PeriodicDisturbance(std::vector<HarmonicSeries> series,
   compile();
 }
 
-void PeriodicDisturbance::validate_sampling(double spacing) const {
+namespace {
+
+/// The schedule field that sets a drifting series' largest w0 (for the Nyquist message).
+std::string peak_field(const FundamentalSchedule& s, double base) {
+  switch (s.kind) {
+    case FundamentalKind::ramp:
+      return s.ramp_final > base ? "schedule.ramp_final" : "fundamental";
+    case FundamentalKind::steps: {
+      std::string field = "fundamental";
+      double w = base;
+      for (std::size_t i = 0; i < s.step_values.size(); ++i) {
+        if (s.step_values[i] > w) {
+          w = s.step_values[i];
+          field = "schedule.step_values[" + std::to_string(i) + "]";
+        }
+      }
+      return field;
+    }
+    case FundamentalKind::wobble:
+      return "schedule.wobble_amplitude";
+    case FundamentalKind::rotor_locked:
+      return "schedule.rotor_ratio";
+    case FundamentalKind::constant:
+      break;
+  }
+  return "fundamental";
+}
+
+}  // namespace
+
+bool PeriodicDisturbance::needs_rotor_speed() const {
+  for (const auto& s : series_) {
+    if (s.schedule.kind == FundamentalKind::rotor_locked) return true;
+  }
+  return false;
+}
+
+void PeriodicDisturbance::validate_sampling(double spacing, double max_rotor_speed) const {
   require_positive(kOwner, "sampling spacing", spacing);
   const double nyquist = kPi / spacing;
   for (std::size_t k = 0; k < series_.size(); ++k) {
     const std::size_t n = series_[k].harmonics();
     if (n == 0) continue;
+    const HarmonicSeries& series = series_[k];
+    const std::string owner = std::string(kOwner) + ".series[" + std::to_string(k) + "]";
+    if (series.schedule.kind != FundamentalKind::constant) {
+      if (series.schedule.kind == FundamentalKind::rotor_locked && !(max_rotor_speed > 0.0)) {
+        throw_invalid_field(owner, "schedule.rotor_ratio", series.schedule.rotor_ratio,
+                            "be checked against the vehicle's maximum rotor speed, which was not given (" +
+                                format_value(max_rotor_speed) +
+                                "): pass QuadrotorParams.rotor_speed_max to validate_sampling / "
+                                "PeriodicSampler for a rotor_locked series");
+      }
+      const double peak = series.schedule.max_fundamental(series.fundamental, max_rotor_speed);
+      const double top = static_cast<double>(n) * peak;
+      if (!(top < nyquist)) {
+        const std::string field = peak_field(series.schedule, series.fundamental);
+        const double value = field == "fundamental" ? series.fundamental
+                             : field == "schedule.ramp_final" ? series.schedule.ramp_final
+                             : field == "schedule.wobble_amplitude" ? series.schedule.wobble_amplitude
+                             : field == "schedule.rotor_ratio"
+                                 ? series.schedule.rotor_ratio
+                                 : peak;  // a step value
+        throw_invalid_field(
+            owner, field, value,
+            "keep the highest harmonic " + std::to_string(n) + " x the largest w0 the " +
+                to_string(series.schedule.kind) + " schedule reaches (" + format_value(peak) +
+                " rad/s" +
+                (series.schedule.kind == FundamentalKind::rotor_locked
+                     ? " = rotor_ratio x max rotor speed " + format_value(max_rotor_speed)
+                     : std::string()) +
+                ") = " + format_value(top) + " rad/s below the Nyquist frequency pi / spacing = " +
+                format_value(nyquist) + " rad/s of the RK4 stage grid (spacing dt / (2 substeps) = " +
+                format_value(spacing) + " s): a faster harmonic is aliased (raise substeps or lower dt)");
+      }
+      continue;
+    }
     const double top = static_cast<double>(n) * series_[k].fundamental;
     if (!(top < nyquist)) {
       throw_invalid_field(
@@ -167,8 +474,19 @@ Vector6d PeriodicDisturbance::evaluate(double t) const {
   Vector6d d = offset_;
   for (std::size_t k = 0; k < compiled_.size(); ++k) {
     const Compiled& s = compiled_[k];
+    const FundamentalSchedule& schedule = series_[k].schedule;
+    if (schedule.kind == FundamentalKind::rotor_locked) {
+      throw std::invalid_argument(std::string(kOwner) + ".series[" + std::to_string(k) +
+                                  "].schedule.kind (rotor_locked): evaluate(t) cannot know the "
+                                  "rotor speed that sets w0; sample the disturbance with "
+                                  "PeriodicSampler and set_rotor_speed() (the closed loop does)");
+    }
+    // The constant kind keeps its historical argument w0 t (bit-identical results).
+    const double theta = schedule.kind == FundamentalKind::constant
+                             ? s.fundamental * t
+                             : schedule.phase_at(s.fundamental, t);
     double s1, c1;
-    fast_sincos(s.fundamental * t, s1, c1);
+    fast_sincos(theta, s1, c1);
     const double value = harmonic_sum(s1, c1, sin_coeff_.data() + s.begin,
                                       cos_coeff_.data() + s.begin, s.count);
     d += gains_.col(static_cast<Eigen::Index>(k)) * value;

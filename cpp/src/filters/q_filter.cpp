@@ -1,9 +1,16 @@
 #include "quadrobust/filters/q_filter.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <list>
+#include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
 #include <utility>
 
 #include "quadrobust/common/validation.hpp"
@@ -33,16 +40,26 @@ cd expm1c(cd x) {
   return {em1 * std::cos(b) - 2.0 * sh * sh, (em1 + 1.0) * std::sin(b)};
 }
 
+// Series terms at most kNegligible times a partial sum cannot change it: below half
+// its rounding step, also when the sum is a power of two (step 2^-53 below it).
+constexpr double kNegligible = 0x1p-56;
+
 /// E1(x) = (e^x - 1)/x and E2(x) = (e^x - 1 - x)/x^2, accurate for every x.
 void phi_functions(cd x, cd& e1, cd& e2) {
   if (std::abs(x) < 0.25) {
     // Taylor series: E1 = sum x^j/(j+1)!, E2 = sum x^j/(j+2)!; 18 terms reach
-    // 0.25^18/20! ~ 1e-29 relative.
+    // 0.25^18/20! ~ 1e-29 relative. Stopping once a term cannot change any part of
+    // either sum gives the bits of all 18: every later term is smaller (|x|/(j+2) <
+    // 1/8), so none of them changes a sum either.
     cd term1 = 1.0;  // x^j/(j+1)!
     cd term2 = 0.5;  // x^j/(j+2)!
     e1 = 0.0;
     e2 = 0.0;
+    // |re| + |im| bounds the modulus, which bounds either part of every later term.
+    const auto size = [](cd z) { return std::abs(z.real()) + std::abs(z.imag()); };
+    const auto smaller_part = [](cd z) { return std::min(std::abs(z.real()), std::abs(z.imag())); };
     for (int j = 0; j < 18; ++j) {
+      if (size(term1) <= kNegligible * smaller_part(e1) && size(term2) <= kNegligible * smaller_part(e2)) break;
       e1 += term1;
       e2 += term2;
       term1 *= x / static_cast<double>(j + 2);
@@ -51,6 +68,39 @@ void phi_functions(cd x, cd& e1, cd& e2) {
     return;
   }
   const cd em1 = expm1c(x);
+  e1 = em1 / x;
+  e2 = (em1 - x) / (x * x);
+}
+
+/// phi_functions for a real x in real arithmetic (the real modes: the retune cost).
+/// Same bits as phi_functions(cd(x)): with zero imaginary parts every complex operation
+/// there reduces to the real one here (no FMA contraction in ISO C++ mode; the complex
+/// division of a real by a real is that quotient).
+void phi_functions(double x, double& e1, double& e2) {
+  if (std::abs(x) < 0.25) {
+    double term1 = 1.0;
+    double term2 = 0.5;
+    e1 = 0.0;
+    e2 = 0.0;
+    // x / (j + 3), term 2's factor, is term 1's factor one step later: one division each.
+    double factor = x / 2.0;
+    for (int j = 0; j < 18; ++j) {
+      // Checked every other term from the sixth on (stopping later is as exact; fewer
+      // checks, a shorter loop).
+      if (j >= 6 && (j & 1) == 0 && std::abs(term1) <= kNegligible * std::abs(e1) &&
+          std::abs(term2) <= kNegligible * std::abs(e2)) {
+        break;
+      }
+      e1 += term1;
+      e2 += term2;
+      const double next = x / static_cast<double>(j + 3);
+      term1 *= factor;
+      term2 *= next;
+      factor = next;
+    }
+    return;
+  }
+  const double em1 = std::expm1(x);
   e1 = em1 / x;
   e2 = (em1 - x) / (x * x);
 }
@@ -318,6 +368,149 @@ std::complex<double> q_filter_response(const QFilterParams& p, double omega) {
   return q;
 }
 
+// ---------------------------------------------------------------- design cache
+
+namespace {
+
+std::uint64_t bits_of(double v) {
+  std::uint64_t b = 0;
+  std::memcpy(&b, &v, sizeof b);
+  return b;
+}
+
+/// Everything a design depends on, doubles by their bit patterns (so 0.0 and -0.0, which
+/// may round differently, are different keys).
+struct DesignKey {
+  int kind = 0;
+  int n_bandpass = 0;
+  int order = 0;
+  bool derivative = false;
+  std::uint64_t cutoff = 0, fundamental = 0, bandwidth = 0, floor = 0, dt = 0;
+  std::vector<std::uint64_t> numerator, denominator;
+
+  bool operator==(const DesignKey& o) const {
+    return kind == o.kind && n_bandpass == o.n_bandpass && order == o.order && derivative == o.derivative &&
+           cutoff == o.cutoff && fundamental == o.fundamental && bandwidth == o.bandwidth && floor == o.floor &&
+           dt == o.dt && numerator == o.numerator && denominator == o.denominator;
+  }
+};
+
+struct DesignKeyHash {
+  std::size_t operator()(const DesignKey& k) const {
+    // Each 64-bit word scrambled by the splitmix64 finaliser, then combined
+    // (order-dependent), one word at a time.
+    std::uint64_t h = 0x9e3779b97f4a7c15ull;
+    const auto mix = [&h](std::uint64_t w) {
+      w = (w ^ (w >> 30)) * 0xbf58476d1ce4e5b9ull;
+      w = (w ^ (w >> 27)) * 0x94d049bb133111ebull;
+      w ^= w >> 31;
+      h = (h ^ w) * 0x100000001b3ull + 0x9e3779b97f4a7c15ull;
+    };
+    mix(static_cast<std::uint64_t>(k.kind));
+    mix(static_cast<std::uint64_t>(k.n_bandpass));
+    mix(static_cast<std::uint64_t>(k.order));
+    mix(k.derivative ? 1u : 0u);
+    for (std::uint64_t w : {k.cutoff, k.fundamental, k.bandwidth, k.floor, k.dt}) mix(w);
+    mix(k.numerator.size());
+    for (std::uint64_t w : k.numerator) mix(w);
+    mix(k.denominator.size());
+    for (std::uint64_t w : k.denominator) mix(w);
+    return static_cast<std::size_t>(h);
+  }
+};
+
+DesignKey make_design_key(const QFilterParams& p, double dt, bool derivative) {
+  DesignKey k;
+  k.kind = static_cast<int>(p.kind);
+  k.n_bandpass = p.n_bandpass;
+  k.order = p.order;
+  k.derivative = derivative;
+  k.cutoff = bits_of(p.cutoff);
+  k.fundamental = bits_of(p.fundamental);
+  k.bandwidth = bits_of(p.bandwidth);
+  k.floor = bits_of(p.lower_corner_floor);
+  k.dt = bits_of(dt);
+  k.numerator.reserve(p.numerator.size());
+  for (double v : p.numerator) k.numerator.push_back(bits_of(v));
+  k.denominator.reserve(p.denominator.size());
+  for (double v : p.denominator) k.denominator.push_back(bits_of(v));
+  return k;
+}
+
+/// Least-recently-used table of immutable prototypes (header, "Design cache").
+class DesignCache {
+ public:
+  std::shared_ptr<const QFilter> find(const DesignKey& key) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = index_.find(key);
+    if (it == index_.end()) {
+      ++misses_;
+      return nullptr;
+    }
+    ++hits_;
+    entries_.splice(entries_.begin(), entries_, it->second);  // now the most recent
+    return it->second->prototype;
+  }
+
+  void insert(DesignKey key, std::shared_ptr<const QFilter> prototype) {
+    const std::size_t states = static_cast<std::size_t>(prototype->order());
+    if (states > QFilterDesignCache::kMaxStates) return;  // alone above the bound: not kept
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (index_.count(key) != 0) return;  // another thread designed it meanwhile (same bits)
+    entries_.push_front(Entry{key, std::move(prototype), states});
+    index_.emplace(std::move(key), entries_.begin());
+    states_ += states;
+    while (entries_.size() > QFilterDesignCache::kMaxEntries || states_ > QFilterDesignCache::kMaxStates) {
+      const Entry& oldest = entries_.back();
+      states_ -= oldest.states;
+      index_.erase(oldest.key);
+      entries_.pop_back();
+    }
+  }
+
+  void clear() {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    index_.clear();
+    entries_.clear();
+    states_ = hits_ = misses_ = 0;
+  }
+
+  QFilterCacheStats stats() {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    QFilterCacheStats s;
+    s.hits = hits_;
+    s.misses = misses_;
+    s.entries = entries_.size();
+    s.states = states_;
+    return s;
+  }
+
+ private:
+  struct Entry {
+    DesignKey key;
+    std::shared_ptr<const QFilter> prototype;
+    std::size_t states;
+  };
+  std::mutex mutex_;
+  std::list<Entry> entries_;  // most recently used first
+  std::unordered_map<DesignKey, std::list<Entry>::iterator, DesignKeyHash> index_;
+  std::size_t states_ = 0, hits_ = 0, misses_ = 0;
+};
+
+DesignCache& design_cache() {
+  static DesignCache cache;
+  return cache;
+}
+
+std::atomic<bool> g_design_cache_enabled{true};
+
+}  // namespace
+
+void QFilterDesignCache::set_enabled(bool enabled) { g_design_cache_enabled.store(enabled); }
+bool QFilterDesignCache::enabled() { return g_design_cache_enabled.load(); }
+void QFilterDesignCache::clear() { design_cache().clear(); }
+QFilterCacheStats QFilterDesignCache::stats() { return design_cache().stats(); }
+
 // ---------------------------------------------------------------- realisation
 
 struct QFilter::Continuous {
@@ -339,9 +532,14 @@ struct QFilter::Continuous {
 
 namespace {
 
+/// Two real poles closer than this (relative) are one mode (their residues summed).
+bool same_real_pole(double a, double b) {
+  return std::abs(a - b) <= 1e-12 * std::max(std::abs(a), std::abs(b));
+}
+
 void add_real_mode(std::vector<std::pair<double, double>>& modes, double pole, double residue) {
   for (auto& m : modes) {
-    if (std::abs(m.first - pole) <= 1e-12 * std::max(std::abs(m.first), std::abs(pole))) {
+    if (same_real_pole(m.first, pole)) {
       m.second += residue;
       return;
     }
@@ -349,84 +547,57 @@ void add_real_mode(std::vector<std::pair<double, double>>& modes, double pole, d
   modes.emplace_back(pole, residue);
 }
 
+bool is_bank(QFilterKind kind) { return kind == QFilterKind::thesis || kind == QFilterKind::notch; }
+
 }  // namespace
 
 QFilter::QFilter(const QFilterParams& params, double dt, bool derivative)
     : params_(params), dt_(dt), derivative_(derivative) {
-  params_.validate_sampling(dt);
+  if (!QFilterDesignCache::enabled()) {
+    design();
+    return;
+  }
+  DesignKey key = make_design_key(params, dt, derivative);
+  if (std::shared_ptr<const QFilter> prototype = design_cache().find(key)) {
+    *this = *prototype;  // the prototype was validated and designed from these exact bits
+    return;
+  }
+  design();
+  design_cache().insert(std::move(key), std::make_shared<const QFilter>(*this));
+}
+
+void QFilter::design() {
+  params_.validate_sampling(dt_);
+  if (is_bank(params_.kind)) {
+    size_bank();
+    realise_bank();
+    discretise_modes();
+    compute_steady_states();
+    reset(0.0);
+    return;
+  }
   const QFilterParams& p = params_;
   const double g = p.cutoff;
-  const double sigma = p.sigma();
   Continuous c;
-
-  switch (p.kind) {
-    case QFilterKind::thesis: {
-      add_real_mode(c.real, -g, g);
-      for (int i = 1; i <= p.n_bandpass; ++i) {
-        const double a = upper_corner(p, i);
-        const double b = lower_corner(p, i);
-        add_real_mode(c.real, -a, a);
-        add_real_mode(c.real, -b, -b);
+  if (p.kind == QFilterKind::transfer_function) {
+    // Simple poles become the modes the other kinds use; repeated ones Jordan chains.
+    for (const PoleTerm& t : partial_fractions(p.numerator, p.denominator).terms) {
+      if (t.pole.imag() < 0.0) continue;  // the pair's upper pole stands for both
+      if (t.multiplicity == 1 && t.pole.imag() == 0.0) {
+        add_real_mode(c.real, t.pole.real(), t.coefficients[0].real());
+      } else if (t.multiplicity == 1) {
+        c.pairs.emplace_back(t.pole, t.coefficients[0]);
+      } else {
+        c.jordan.push_back({t.pole, t.coefficients, t.pole.imag() != 0.0});
       }
-      // Drop modes whose residues cancelled (coincident corners of different bands).
-      c.real.erase(std::remove_if(c.real.begin(), c.real.end(),
-                                  [](const std::pair<double, double>& m) {
-                                    return std::abs(m.second) <= 1e-12 * std::abs(m.first);
-                                  }),
-                   c.real.end());
-      break;
     }
-    case QFilterKind::notch: {
-      // 1 - Q = H = [s/(s+g)] prod_i F_i, F_i = (s^2 + w_i^2)/(s^2 + 2 sigma s + w_i^2);
-      // the residues of Q are minus those of H, all poles simple.
-      const int n = p.n_bandpass;
-      // Pole -g: Res_H = -g prod_i F_i(-g).
-      double prod = 1.0;
-      for (int i = 1; i <= n; ++i) {
-        const double w = i * p.fundamental;
-        prod *= (g * g + w * w) / ((g - sigma) * (g - sigma) + (w - sigma) * (w + sigma));
-      }
-      c.real.emplace_back(-g, g * prod);
-      // Pole p_k = -sigma + j wd_k, wd_k = sqrt(w_k^2 - sigma^2). There
-      // p^2 + w_k^2 = -2 sigma p, p - conj(p) = 2 j wd_k, and for i != k
-      // F_i(p_k) = 1 - 2 sigma p_k / (w_i^2 - w_k^2) (exact identities, no cancellation).
-      for (int k = 1; k <= n; ++k) {
-        const double wk = k * p.fundamental;
-        const double wd = std::sqrt((wk - sigma) * (wk + sigma));
-        const cd pk(-sigma, wd);
-        cd res = pk / (pk + g) * (-2.0 * sigma * pk) / cd(0.0, 2.0 * wd);
-        for (int i = 1; i <= n; ++i) {
-          if (i == k) continue;
-          const double wi = i * p.fundamental;
-          res *= 1.0 - 2.0 * sigma * pk / ((wi - wk) * (wi + wk));
-        }
-        c.pairs.emplace_back(pk, -res);
-      }
-      break;
-    }
-    case QFilterKind::transfer_function: {
-      // Simple poles become the modes the other kinds use; repeated ones Jordan chains.
-      for (const PoleTerm& t : partial_fractions(p.numerator, p.denominator).terms) {
-        if (t.pole.imag() < 0.0) continue;  // the pair's upper pole stands for both
-        if (t.multiplicity == 1 && t.pole.imag() == 0.0) {
-          add_real_mode(c.real, t.pole.real(), t.coefficients[0].real());
-        } else if (t.multiplicity == 1) {
-          c.pairs.emplace_back(t.pole, t.coefficients[0]);
-        } else {
-          c.jordan.push_back({t.pole, t.coefficients, t.pole.imag() != 0.0});
-        }
-      }
-      break;
-    }
-    case QFilterKind::binomial: {
-      // 1 - Q = (1 - G)^k with G = g/(s+g), so Q = sum_{m=1..k} C(k,m) (-1)^{m+1} G^m.
-      c.chain_order = p.order;
-      c.chain_rate = g;
-      for (int m = 1; m <= p.order; ++m) {
-        const double sign = (m % 2 == 1) ? 1.0 : -1.0;
-        c.chain_output.push_back(sign * static_cast<double>(binomial_coefficient(p.order, m)));
-      }
-      break;
+  } else {
+    // binomial: 1 - Q = (1 - G)^k with G = g/(s+g), so Q = sum_{m=1..k} C(k,m) (-1)^{m+1} G^m.
+    c.chain_order = p.order;
+    c.chain_rate = g;
+    for (int m = 1; m <= p.order; ++m) {
+      const double sign = (m % 2 == 1) ? 1.0 : -1.0;
+      c.chain_output.push_back(sign * static_cast<double>(binomial_coefficient(p.order, m)));
     }
   }
 
@@ -459,44 +630,205 @@ QFilter::QFilter(const QFilterParams& params, double dt, bool derivative)
       j.output = std::move(out);
     }
   }
+  set_modes(c);
+  discretise_modes();
   build(c);
+  compute_steady_states();
   reset(0.0);
 }
 
-void QFilter::build(const Continuous& c) {
-  const double T = dt_;
+void QFilter::size_bank() {
+  // The most modes any fundamental can give (header): thesis 2N + 1 real modes (none
+  // merged), notch one real mode and N pairs.
+  const std::size_t n = static_cast<std::size_t>(params_.n_bandpass);
+  const std::size_t terms = params_.kind == QFilterKind::thesis ? 2 * n + 1 : 1;
+  const std::size_t pairs = params_.kind == QFilterKind::notch ? n : 0;
+  for (std::vector<double>* v : {&real_pole_, &real_residue_, &real_lam_, &real_in_, &real_x_, &real_ss_,
+                                 &mode_value_, &mode_residue_, &term_pole_, &term_residue_, &term_value_}) {
+    v->assign(terms, 0.0);
+  }
+  mode_map_.assign(terms, -1);
+  term_mode_.assign(terms, -1);
+  pair_pole_.assign(pairs, 0.0);
+  pair_residue_.assign(pairs, 0.0);
+  for (std::vector<double>* v : {&pair_lam_re_, &pair_lam_im_, &pair_in_re_, &pair_in_im_, &pair_x_re_,
+                                 &pair_x_im_, &pair_ss_re_, &pair_ss_im_, &pair_value_, &pair_slope_}) {
+    v->assign(pairs, 0.0);
+  }
+}
+
+void QFilter::realise_bank() {
+  direct_ = 0.0;
+  if (params_.kind == QFilterKind::thesis) {
+    realise_thesis();
+  } else {
+    realise_notch();
+  }
+  // The derivative filter s Q: per mode s r/(s-p) = r + r p/(s-p) (header).
+  if (!derivative_) return;
+  for (std::size_t m = 0; m < n_real_; ++m) {
+    direct_ += real_residue_[m];
+    real_residue_[m] *= real_pole_[m];
+  }
+  for (std::size_t k = 0; k < pair_pole_.size(); ++k) {
+    direct_ += 2.0 * pair_residue_[k].real();
+    pair_residue_[k] *= pair_pole_[k];
+  }
+}
+
+void QFilter::realise_thesis() {
+  const QFilterParams& p = params_;
+  n_real_ = 0;
+  // Term j joins the first realised mode with the same pole (coincident corners of
+  // different bands), or opens a new one.
+  const auto add_term = [this](std::size_t j, double pole, double residue) {
+    term_pole_[j] = pole;
+    term_residue_[j] = residue;
+    for (std::size_t m = 0; m < n_real_; ++m) {
+      if (same_real_pole(real_pole_[m], pole)) {
+        real_residue_[m] += residue;
+        term_mode_[j] = static_cast<int>(m);
+        return;
+      }
+    }
+    real_pole_[n_real_] = pole;
+    real_residue_[n_real_] = residue;
+    term_mode_[j] = static_cast<int>(n_real_);
+    ++n_real_;
+  };
+  const double g = p.cutoff;
+  add_term(0, -g, g);
+  for (int i = 1; i <= p.n_bandpass; ++i) {
+    const double a = upper_corner(p, i);
+    const double b = lower_corner(p, i);
+    add_term(2 * i - 1, -a, a);
+    add_term(2 * i, -b, -b);
+  }
+  // Drop modes whose residues cancelled (coincident corners of different bands),
+  // keeping the order of the others.
+  std::size_t kept = 0;
+  for (std::size_t m = 0; m < n_real_; ++m) {
+    if (std::abs(real_residue_[m]) <= 1e-12 * std::abs(real_pole_[m])) {
+      mode_map_[m] = -1;
+      continue;
+    }
+    mode_map_[m] = static_cast<int>(kept);
+    real_pole_[kept] = real_pole_[m];
+    real_residue_[kept] = real_residue_[m];
+    ++kept;
+  }
+  for (std::size_t j = 0; j < term_mode_.size(); ++j) term_mode_[j] = mode_map_[term_mode_[j]];
+  n_real_ = kept;
+}
+
+void QFilter::realise_notch() {
+  // 1 - Q = H = [s/(s+g)] prod_i F_i, F_i = (s^2 + w_i^2)/(s^2 + 2 sigma s + w_i^2);
+  // the residues of Q are minus those of H, all poles simple.
+  const QFilterParams& p = params_;
+  const double g = p.cutoff;
+  const double sigma = p.sigma();
+  const int n = p.n_bandpass;
+  // Pole -g: Res_H = -g prod_i F_i(-g).
+  double prod = 1.0;
+  for (int i = 1; i <= n; ++i) {
+    const double w = i * p.fundamental;
+    prod *= (g * g + w * w) / ((g - sigma) * (g - sigma) + (w - sigma) * (w + sigma));
+  }
+  n_real_ = 1;
+  real_pole_[0] = -g;
+  real_residue_[0] = g * prod;
+  term_pole_[0] = -g;
+  term_residue_[0] = g * prod;
+  term_mode_[0] = 0;
+  // Pole p_k = -sigma + j wd_k, wd_k = sqrt(w_k^2 - sigma^2). There
+  // p^2 + w_k^2 = -2 sigma p, p - conj(p) = 2 j wd_k, and for i != k
+  // F_i(p_k) = 1 - 2 sigma p_k / (w_i^2 - w_k^2) (exact identities, no cancellation).
+  for (int k = 1; k <= n; ++k) {
+    const double wk = k * p.fundamental;
+    const double wd = std::sqrt((wk - sigma) * (wk + sigma));
+    const cd pk(-sigma, wd);
+    cd res = pk / (pk + g) * (-2.0 * sigma * pk) / cd(0.0, 2.0 * wd);
+    for (int i = 1; i <= n; ++i) {
+      if (i == k) continue;
+      const double wi = i * p.fundamental;
+      res *= 1.0 - 2.0 * sigma * pk / ((wi - wk) * (wi + wk));
+    }
+    pair_pole_[k - 1] = pk;
+    pair_residue_[k - 1] = -res;
+  }
+}
+
+void QFilter::set_modes(Continuous& c) {
+  n_real_ = c.real.size();
+  for (std::vector<double>* v : {&real_pole_, &real_residue_, &real_lam_, &real_in_, &real_x_, &real_ss_}) {
+    v->assign(n_real_, 0.0);
+  }
+  for (std::size_t i = 0; i < n_real_; ++i) {
+    real_pole_[i] = c.real[i].first;
+    real_residue_[i] = c.real[i].second;
+  }
+  const std::size_t np = c.pairs.size();
+  pair_pole_.resize(np);
+  pair_residue_.resize(np);
+  for (std::vector<double>* v : {&pair_lam_re_, &pair_lam_im_, &pair_in_re_, &pair_in_im_, &pair_x_re_,
+                                 &pair_x_im_, &pair_ss_re_, &pair_ss_im_}) {
+    v->assign(np, 0.0);
+  }
+  for (std::size_t k = 0; k < np; ++k) {
+    pair_pole_[k] = c.pairs[k].first;
+    pair_residue_[k] = c.pairs[k].second;
+  }
   direct_ = c.direct;
-  feedthrough_ = c.direct;
+}
+
+void QFilter::discretise_modes() {
+  const double T = dt_;
+  feedthrough_ = direct_;
 
   // First-order hold equivalent of r/(s-p), x = p T:
   //   lambda = e^x, input gain r T E1(x)^2, feedthrough r T E2(x),
   // with E1 = (e^x - 1)/x and E2 = (e^x - 1 - x)/x^2 (derivation: with the input
   // linear between samples, x_{n+1} = e^{pT} x_n + G0 u_n + G1 (u_{n+1} - u_n)/T,
   // G0 = T E1, G1 = T^2 E2; the state xi = x - G1 u / T removes u_{n+1}).
-  for (const auto& [pole, residue] : c.real) {
-    cd e1, e2;
-    phi_functions(cd(pole * T), e1, e2);
-    real_pole_.push_back(pole);
-    real_residue_.push_back(residue);
-    real_lam_.push_back(std::exp(pole * T));
-    real_in_.push_back(residue * T * (e1 * e1).real());
-    feedthrough_ += residue * T * e2.real();
+  for (std::size_t i = 0; i < n_real_; ++i) {
+    const double pole = real_pole_[i];
+    const double residue = real_residue_[i];
+    double e1, e2;
+    phi_functions(pole * T, e1, e2);
+    real_lam_[i] = std::exp(pole * T);
+    real_in_[i] = residue * T * (e1 * e1);
+    feedthrough_ += residue * T * e2;
   }
-  for (const auto& [pole, residue] : c.pairs) {
+  for (std::size_t k = 0; k < pair_pole_.size(); ++k) {
+    const cd pole = pair_pole_[k];
+    const cd residue = pair_residue_[k];
     cd e1, e2;
     phi_functions(pole * T, e1, e2);
     const cd lam = std::exp(pole * T);
     // The conjugate pair contributes 2 Re(.) of one complex mode: the state carries
     // twice the input gain and the output is its real part.
     const cd in = 2.0 * residue * T * e1 * e1;
-    pair_pole_.push_back(pole);
-    pair_residue_.push_back(residue);
-    pair_lam_re_.push_back(lam.real());
-    pair_lam_im_.push_back(lam.imag());
-    pair_in_re_.push_back(in.real());
-    pair_in_im_.push_back(in.imag());
+    pair_lam_re_[k] = lam.real();
+    pair_lam_im_[k] = lam.imag();
+    pair_in_re_[k] = in.real();
+    pair_in_im_[k] = in.imag();
     feedthrough_ += 2.0 * (residue * T * e2).real();
   }
+}
+
+void QFilter::compute_steady_states() {
+  for (std::size_t i = 0; i < n_real_; ++i) real_ss_[i] = real_in_[i] / (1.0 - real_lam_[i]);
+  for (std::size_t k = 0; k < pair_lam_re_.size(); ++k) {
+    const cd ss = cd(pair_in_re_[k], pair_in_im_[k]) / (1.0 - cd(pair_lam_re_[k], pair_lam_im_[k]));
+    pair_ss_re_[k] = ss.real();
+    pair_ss_im_[k] = ss.imag();
+  }
+}
+
+void QFilter::build(const Continuous& c) {
+  // The chain and the Jordan chains (binomial, transfer_function); the simple modes
+  // are discretise_modes()'.
+  const double T = dt_;
   if (c.chain_order > 0) {
     // Chain A = -g I + g N (N: ones on the subdiagonal), B = g e_1, x = g T:
     //   Phi = e^{AT} lower-triangular Toeplitz, phi_j = e^{-x} x^j / j!,
@@ -540,23 +872,6 @@ void QFilter::build(const Continuous& c) {
   }
 
   for (const auto& j : c.jordan) build_jordan(j.pole, j.output, j.pair);
-
-  real_x_.assign(real_lam_.size(), 0.0);
-  real_ss_.resize(real_lam_.size());
-  for (std::size_t i = 0; i < real_lam_.size(); ++i) {
-    real_ss_[i] = real_in_[i] / (1.0 - real_lam_[i]);
-  }
-  const std::size_t np = pair_lam_re_.size();
-  pair_x_re_.assign(np, 0.0);
-  pair_x_im_.assign(np, 0.0);
-  pair_ss_re_.resize(np);
-  pair_ss_im_.resize(np);
-  for (std::size_t k = 0; k < np; ++k) {
-    const cd ss = cd(pair_in_re_[k], pair_in_im_[k]) /
-                  (1.0 - cd(pair_lam_re_[k], pair_lam_im_[k]));
-    pair_ss_re_[k] = ss.real();
-    pair_ss_im_[k] = ss.imag();
-  }
 }
 
 void QFilter::build_jordan(std::complex<double> pole, const std::vector<std::complex<double>>& output,
@@ -627,8 +942,9 @@ void QFilter::build_jordan(std::complex<double> pole, const std::vector<std::com
 // ---------------------------------------------------------------- stepping
 
 double QFilter::update(double u) {
+  last_input_ = u;
   double y = feedthrough_ * u;
-  const std::size_t nr = real_x_.size();
+  const std::size_t nr = n_real_;
   double* xr = real_x_.data();
   const double* lam = real_lam_.data();
   const double* in = real_in_.data();
@@ -691,13 +1007,83 @@ Eigen::VectorXd QFilter::filter(const Eigen::Ref<const Eigen::VectorXd>& u) {
 }
 
 void QFilter::reset(double u0) {
-  for (std::size_t i = 0; i < real_x_.size(); ++i) real_x_[i] = real_ss_[i] * u0;
+  last_input_ = u0;
+  for (std::size_t i = 0; i < n_real_; ++i) real_x_[i] = real_ss_[i] * u0;
   for (std::size_t k = 0; k < pair_x_re_.size(); ++k) {
     pair_x_re_[k] = pair_ss_re_[k] * u0;
     pair_x_im_[k] = pair_ss_im_[k] * u0;
   }
   for (std::size_t m = 0; m < chain_x_.size(); ++m) chain_x_[m] = chain_ss_[m] * u0;
   for (std::size_t m = 0; m < jordan_x_.size(); ++m) jordan_x_[m] = jordan_ss_[m] * u0;
+}
+
+void QFilter::retune(double fundamental) {
+  if (!is_bank(params_.kind)) {
+    throw std::invalid_argument("QFilter.retune needs kind 'thesis' or 'notch' (kind is '" +
+                                std::string(to_string(params_.kind)) +
+                                "'): only those are designed from QFilterParams.fundamental");
+  }
+  // Validated like the params, before anything changes. The copy allocates nothing:
+  // the coefficient vectors are empty for these kinds (validate()).
+  QFilterParams candidate = params_;
+  candidate.fundamental = fundamental;
+  candidate.validate_sampling(dt_);
+
+  // Each mode's deviation from its steady state for the held input u (header, "State
+  // mapping across a retune"); a real mode's deviation is its contribution to the output.
+  const double u = last_input_;
+  for (std::size_t m = 0; m < n_real_; ++m) {
+    mode_value_[m] = real_x_[m] - real_ss_[m] * u;
+    mode_residue_[m] = 0.0;
+  }
+  const std::size_t n_terms = term_mode_.size();
+  for (std::size_t j = 0; j < n_terms; ++j) {
+    if (term_mode_[j] >= 0) mode_residue_[term_mode_[j]] += term_residue_[j];
+  }
+  for (std::size_t j = 0; j < n_terms; ++j) {
+    const int m = term_mode_[j];
+    term_value_[j] = m >= 0 ? mode_value_[m] * (term_residue_[j] / mode_residue_[m]) : 0.0;
+  }
+  const std::size_t np = pair_pole_.size();
+  for (std::size_t k = 0; k < np; ++k) {
+    // A pair's deviation e (complex state, output Re e) and that output's derivative.
+    const cd e(pair_x_re_[k] - pair_ss_re_[k] * u, pair_x_im_[k] - pair_ss_im_[k] * u);
+    pair_value_[k] = e.real();
+    pair_slope_[k] = (pair_pole_[k] * e).real();
+  }
+
+  params_.fundamental = fundamental;
+  realise_bank();
+  discretise_modes();
+  compute_steady_states();
+
+  for (std::size_t m = 0; m < mode_value_.size(); ++m) mode_value_[m] = 0.0;
+  for (std::size_t j = 0; j < n_terms; ++j) {
+    int m = term_mode_[j];
+    if (m < 0) {
+      // The term cancelled at the new fundamental: its deviation goes to the mode with
+      // the nearest pole (there is at least one mode: Q(0) = 1).
+      if (term_value_[j] == 0.0) continue;
+      m = 0;
+      for (std::size_t i = 1; i < n_real_; ++i) {
+        if (std::abs(real_pole_[i] - term_pole_[j]) < std::abs(real_pole_[m] - term_pole_[j])) {
+          m = static_cast<int>(i);
+        }
+      }
+    }
+    mode_value_[m] += term_value_[j];
+  }
+  for (std::size_t m = 0; m < real_x_.size(); ++m) {
+    real_x_[m] = m < n_real_ ? real_ss_[m] * u + mode_value_[m] : 0.0;
+  }
+  for (std::size_t k = 0; k < np; ++k) {
+    // Re e' = Re e and Re(p' e') = Re(p e): Im e' = (Re p' Re e - Re(p e)) / Im p'.
+    const cd p = pair_pole_[k];
+    const double re = pair_value_[k];
+    const double im = (p.real() * re - pair_slope_[k]) / p.imag();
+    pair_x_re_[k] = pair_ss_re_[k] * u + re;
+    pair_x_im_[k] = pair_ss_im_[k] * u + im;
+  }
 }
 
 // ---------------------------------------------------------------- responses
@@ -710,7 +1096,7 @@ std::complex<double> QFilter::response(double omega) const {
 std::complex<double> QFilter::realised_response(double omega) const {
   const cd s(0.0, omega);
   cd y = direct_;
-  for (std::size_t i = 0; i < real_pole_.size(); ++i) y += real_residue_[i] / (s - real_pole_[i]);
+  for (std::size_t i = 0; i < n_real_; ++i) y += real_residue_[i] / (s - real_pole_[i]);
   for (std::size_t k = 0; k < pair_pole_.size(); ++k) {
     const cd p = pair_pole_[k];
     const cd r = pair_residue_[k];
@@ -744,7 +1130,7 @@ std::complex<double> QFilter::realised_response(double omega) const {
 std::complex<double> QFilter::discrete_response(double omega) const {
   const cd z = std::polar(1.0, omega * dt_);
   cd y = feedthrough_;
-  for (std::size_t i = 0; i < real_lam_.size(); ++i) y += real_in_[i] / (z - real_lam_[i]);
+  for (std::size_t i = 0; i < n_real_; ++i) y += real_in_[i] / (z - real_lam_[i]);
   for (std::size_t k = 0; k < pair_lam_re_.size(); ++k) {
     // state transfer (in/2)/(z - lam) + conj(in/2)/(z - conj(lam)), see build().
     const cd lam(pair_lam_re_[k], pair_lam_im_[k]);
@@ -825,13 +1211,13 @@ int QFilter::order() const {
   for (std::size_t b = 0; b + 1 < jordan_start_.size(); ++b) {
     jordan += static_cast<int>(jordan_weight_[b]) * static_cast<int>(jordan_start_[b + 1] - jordan_start_[b]);
   }
-  return static_cast<int>(real_pole_.size() + 2 * pair_pole_.size()) + chain_order_ + jordan;
+  return static_cast<int>(n_real_ + 2 * pair_pole_.size()) + chain_order_ + jordan;
 }
 
 Eigen::VectorXcd QFilter::poles() const {
   Eigen::VectorXcd out(order());
   Eigen::Index n = 0;
-  for (double p : real_pole_) out(n++) = p;
+  for (std::size_t i = 0; i < n_real_; ++i) out(n++) = real_pole_[i];
   for (const cd& p : pair_pole_) {
     out(n++) = p;
     out(n++) = std::conj(p);
@@ -849,7 +1235,7 @@ Eigen::VectorXcd QFilter::poles() const {
 Eigen::VectorXcd QFilter::discrete_poles() const {
   Eigen::VectorXcd out(order());
   Eigen::Index n = 0;
-  for (double l : real_lam_) out(n++) = l;
+  for (std::size_t i = 0; i < n_real_; ++i) out(n++) = real_lam_[i];
   for (std::size_t k = 0; k < pair_lam_re_.size(); ++k) {
     const cd l(pair_lam_re_[k], pair_lam_im_[k]);
     out(n++) = l;

@@ -113,8 +113,9 @@ ClosedLoop::ClosedLoop(const Scenario& scenario, const InterruptPoll& interrupt)
       reference_filter_(scenario_.reference_filter, dt_),
       use_nested_(scenario_.attitude_controller == AttitudeControllerKind::nested),
       // D(t) on the grid of RK4 stage times, spacing h/2 = dt / (2 substeps).
-      periodic_(scenario_.periodic, dt_ / (2.0 * scenario_.substeps)),
+      periodic_(scenario_.periodic, dt_ / (2.0 * scenario_.substeps), plant_.params().rotor_speed_max),
       periodic_constant_(scenario_.periodic.series().empty()),
+      periodic_rotor_locked_(periodic_.needs_rotor_speed()),
       half_stage_(dt_ / (2.0 * scenario_.substeps)),
       stage_disturbance_(static_cast<std::size_t>(2 * scenario_.substeps + 1), periodic_.value()),
       metrics_(scenario_.metrics_window_start, scenario_.reference.kind == ReferenceKind::hover),
@@ -369,6 +370,10 @@ bool ClosedLoop::step_once(MuSource& source) {
   // the trigonometry of x is true_trig's.
   const double t_next = t + dt_;
   const int substeps = sc.substeps;
+  if (periodic_rotor_locked_) {
+    // w0 = ratio x the mean true rotor speed at t_k, held over the step's stages
+    periodic_.set_rotor_speed(x_.rotor_speeds().mean());
+  }
   if (!periodic_constant_) {
     stage_disturbance_[0] = periodic_now;
     for (int j = 1; j <= 2 * substeps; ++j) {
@@ -598,6 +603,15 @@ void ClosedLoop::set_rotor_efficiency(int rotor, double efficiency) {
     throw_invalid_field(kOwner, "efficiency", efficiency, "be within (0, 1]");
   }
   input_.rotor_efficiency(rotor) = efficiency;
+}
+
+double ClosedLoop::periodic_fundamental(int series) const {
+  if (series < 0 || series >= static_cast<int>(scenario_.periodic.series().size())) {
+    throw_invalid_field(kOwner, "series", series,
+                        "be a series index of Scenario.periodic (0.." +
+                            std::to_string(static_cast<int>(scenario_.periodic.series().size()) - 1) + ")");
+  }
+  return periodic_.fundamental(series);
 }
 
 void ClosedLoop::apply_due_events() {

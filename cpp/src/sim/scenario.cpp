@@ -169,7 +169,10 @@ void Scenario::validate() const {
     plant.validate();
     plant.validate_integration_step(dt / substeps);
   });
-  nested_rule("periodic", [&] { periodic.validate_sampling(dt / (2.0 * substeps)); });
+  // A rotor-locked fundamental is checked at the plant's top rotor speed.
+  nested_rule("periodic", [&] {
+    periodic.validate_sampling(dt / (2.0 * substeps), parameter_error.apply(nominal).rotor_speed_max);
+  });
   nested_rule("sampled_disturbance", [&] { sampled_disturbance.validate(); });
   nested_rule("position_control", [&] { position_control.validate_sampling(dt); });
   nested_rule("reference_filter", [&] { reference_filter.validate_sampling(dt); });
@@ -382,6 +385,34 @@ long Scenario::event_step(const ScenarioEvent& event) const {
 Scenario Scenario::hover_motor_fault() {
   Scenario s = hover();
   s.events.push_back(ScenarioEvent::rotor_fault(8.0, 0, 0.7));
+  return s;
+}
+
+// Ours (issue 14): eq 8.1 on the position channels only, its fundamental ramping from
+// 12 to 20 rad/s over the 20 s run (w0 = 15 rad/s is passed at 7.5 s); the attitude
+// channels' eq 8.2 term is left out so that the drifting one is what the DOBs face.
+Scenario Scenario::hover_drifting() {
+  Scenario s = hover();
+  Vector6d position_channels;
+  position_channels << 1.0, 1.0, 1.0, 0.0, 0.0, 0.0;
+  s.periodic = PeriodicDisturbance{};
+  s.periodic.add_series(
+      HarmonicSeries{12.0, std::vector<double>(10, 1.0), {}, FundamentalSchedule::ramp(20.0, 0.0, 20.0)},
+      position_channels);
+  return s;
+}
+
+// Ours (issue 14): eq 8.1's harmonics on the position channels at w0 = 0.05 x the mean
+// true rotor speed (15.0 rad/s at this vehicle's hover speed of 300 rad/s): a stand-in
+// for propeller and motor imbalance, whose frequency follows the rotors through a fault,
+// a payload or a manoeuvre.
+Scenario Scenario::hover_rotor_locked() {
+  Scenario s = hover();
+  Vector6d position_channels;
+  position_channels << 1.0, 1.0, 1.0, 0.0, 0.0, 0.0;
+  s.periodic = PeriodicDisturbance{};
+  s.periodic.add_series(HarmonicSeries{1.0, std::vector<double>(10, 1.0), {}, FundamentalSchedule::rotor_locked(0.05)},
+                        position_channels);
   return s;
 }
 

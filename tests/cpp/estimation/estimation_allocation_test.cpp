@@ -41,3 +41,33 @@ TEST(EstimationAllocation, CascadeUpdatesAllocateNothing) {
 
 }  // namespace
 }  // namespace quadrobust
+
+#include "quadrobust/estimation/bias_augmented_ekf.hpp"
+
+namespace quadrobust {
+namespace {
+
+TEST(EstimationAllocation, BiasAugmentedEkfUpdatesAllocateNothing) {
+  BiasAugmentedEkfParams params;
+  params.aiding_timeout = 0.05;  // both the aided and the unaided paths
+  BiasAugmentedEkf ekf(params);  // construction may allocate
+  ekf.reset(Eigen::Vector3d(0.1, -0.05, 0.3), Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 1));
+  double sink = 0.0;
+  const long before = quadrobust::testing::g_allocations.load();
+  for (int k = 0; k < 5000; ++k) {
+    const Eigen::Vector3d w(0.1 * std::sin(0.01 * k), 0.05, -0.02), f(0.2, -0.1, 9.8 + std::sin(0.3 * k));
+    ekf.predict(w, f, 5e-3);
+    if ((k / 100) % 2 == 0 && k % 20 == 0) {
+      sink += ekf.update_velocity(Eigen::Vector3d(0.01, 0.0, 0.0));
+      sink += ekf.update_position(Eigen::Vector3d(0.0, 0.0, 1.0));
+    }
+    if (k % 10 == 0) sink += ekf.update_magnetometer(Eigen::Vector3d(0.25, 0.01, -0.43)) ? 1.0 : 0.0;
+    sink += ekf.euler().sum() + ekf.covariance_diagonal().sum() + ekf.accel_bias().sum();
+  }
+  EXPECT_GT(ekf.unaided_steps(), 0u);
+  EXPECT_EQ(quadrobust::testing::g_allocations.load(), before);
+  EXPECT_TRUE(std::isfinite(sink));
+}
+
+}  // namespace
+}  // namespace quadrobust

@@ -23,6 +23,7 @@
 #include <optional>
 
 #include "quadrobust/common/eigen_types.hpp"
+#include "quadrobust/estimation/bias_augmented_ekf.hpp"
 #include "quadrobust/estimation/cascade_estimator.hpp"
 
 namespace quadrobust {
@@ -57,5 +58,56 @@ FlightLogReplayResult replay_flight_log(const CascadeEstimatorParams& params,
                                         const Eigen::Ref<const RowMatrix<3>>& mag,
                                         const std::optional<Eigen::Vector3d>& initial_euler = std::nullopt,
                                         const std::optional<Eigen::Vector3d>& initial_gyro_bias = std::nullopt);
+
+
+// ---- the same log through the bias-augmented (aided inertial) EKF ----
+//
+// replay_flight_log_aided runs BiasAugmentedEkf (bias_augmented_ekf.hpp) over the log:
+// sample k predicts with (gyro_k, accel_k) over dt_k (as above), then fuses every
+// aiding sample with t_aid <= t_k not fused yet (velocity first, then position; a
+// non-finite component means "not measured on this axis" and is skipped), then every
+// magnetometer sample with t_mag <= t_k. Inputs in our frames (aid_position and
+// aid_velocity world Z up). Initial state: initial_euler / initial_gyro_bias /
+// initial_accel_bias if given (otherwise as replay_flight_log; accel bias zero);
+// velocity and position from the first aiding sample at or before t_0 (the first one if
+// none is; each non-finite component 0). With tilt_from_accelerometer (the start's
+// roll/pitch were read from the accelerometer at rest, as the Python replay does), P0
+// couples the tilt to the accelerometer bias (BiasAugmentedEkf::couple_tilt_to_accel_bias).
+
+struct AidedReplayResult {
+  Eigen::VectorXd time;                 ///< (N) [s]
+  RowMatrix<3> euler;                   ///< (N, 3) [rad]
+  RowMatrix<3> gyro_bias;               ///< (N, 3) [rad/s] body
+  RowMatrix<3> accel_bias;              ///< (N, 3) [m/s^2] body
+  RowMatrix<3> velocity;                ///< (N, 3) [m/s] world
+  RowMatrix<3> position;                ///< (N, 3) [m] world
+  Eigen::Matrix<double, Eigen::Dynamic, 15, Eigen::RowMajor> covariance_diagonal;  ///< (N, 15)
+  Eigen::VectorXi aided;                ///< (N) 1 aided, 0 unaided (after the sample)
+  Eigen::VectorXi bias_learning;        ///< (N) 1 when the accel bias could learn
+  Eigen::Vector3d initial_euler = Eigen::Vector3d::Zero();
+  Eigen::Vector3d initial_gyro_bias = Eigen::Vector3d::Zero();
+  Eigen::Vector3d initial_accel_bias = Eigen::Vector3d::Zero();
+  std::uint64_t velocity_updates_used = 0, velocity_updates_rejected = 0;
+  std::uint64_t position_updates_used = 0, position_updates_rejected = 0;
+  std::uint64_t gravity_updates_used = 0, gravity_updates_skipped = 0;
+  std::uint64_t mag_updates_used = 0, mag_updates_rejected = 0;
+  std::uint64_t unaided_steps = 0, accel_bias_limited = 0;
+};
+
+/// Throws std::invalid_argument as replay_flight_log, and for aiding arrays whose rows
+/// differ from t_aid's or a decreasing t_aid. Allocates only the result.
+AidedReplayResult replay_flight_log_aided(const BiasAugmentedEkfParams& params,
+                                          const Eigen::Ref<const Eigen::VectorXd>& t,
+                                          const Eigen::Ref<const RowMatrix<3>>& gyro,
+                                          const Eigen::Ref<const RowMatrix<3>>& accel,
+                                          const Eigen::Ref<const Eigen::VectorXd>& t_mag,
+                                          const Eigen::Ref<const RowMatrix<3>>& mag,
+                                          const Eigen::Ref<const Eigen::VectorXd>& t_aid,
+                                          const Eigen::Ref<const RowMatrix<3>>& aid_position,
+                                          const Eigen::Ref<const RowMatrix<3>>& aid_velocity,
+                                          const std::optional<Eigen::Vector3d>& initial_euler = std::nullopt,
+                                          const std::optional<Eigen::Vector3d>& initial_gyro_bias = std::nullopt,
+                                          const std::optional<Eigen::Vector3d>& initial_accel_bias = std::nullopt,
+                                          bool tilt_from_accelerometer = true);
 
 }  // namespace quadrobust

@@ -113,9 +113,75 @@
 // update() costs two multiply-adds per real mode and a complex multiply-add per
 // pair (the chain adds k(k+1)/2 multiply-adds, a Jordan chain of m states m(m+1)/2
 // complex ones); no allocation, no dense matrices.
+//
+// Retuning (retune(w0), thesis and notch kinds): the bands move to the harmonics i w0;
+// N, bandwidth, cutoff and floor stay. The modes are designed and discretised again in
+// place by the same code as the constructor, so the coefficients are those of a fresh
+// QFilter at the new w0 (bit for bit). The arrays are sized at construction for the most
+// modes any w0 can give (thesis: 2N + 1 real modes; it merges coincident corners, so its
+// order can change with w0; notch: one real mode and N pairs, always), and retune
+// allocates nothing. Cost (bench_retune, dt = 1 ms, on the 2 shared cores of the dev
+// machine, +-20 % between runs): thesis N = 1 / 5 / 20 about 0.13 / 0.9-1.2 / 5.5 us,
+// notch 0.2-0.4 / 2-3 / 11-12 us, against 7 / 11 / 40-90 ns for one update(). The time
+// goes to the per-mode exponentials and series (real modes in real arithmetic, the
+// series stopped once no term can change the result: both give the bits of the
+// original code), the thesis merge (O(N^2)) and the notch residues (O(N^2) complex
+// products, 2N complex divisions); goal < 1 us for N = 5 is met by the thesis kind
+// only. A tracker that retunes every step should skip retunes that change w0 by less
+// than it can resolve.
+//
+// State mapping across a retune. With the last input u (the input held until the next
+// update), write each mode's state as its steady state for u plus a deviation,
+// xi = xi_ss u + e. retune puts the new design's steady state for u in place of the old
+// one and carries the deviations over:
+//   - thesis: the realised real modes are sums of logical terms (cutoff, band i's upper
+//     and lower corner; coincident ones merged). A real mode's deviation (its part of
+//     the output) is split over its terms in proportion to their residues, each term
+//     keeps its share, each new mode gets the sum of its terms'. A term whose new mode
+//     cancels (residues summing to zero at the new w0) hands its share to the realised
+//     mode with the nearest pole, so nothing is dropped. A real mode has one state, so
+//     only its part of the output (not that part's derivative) can be kept.
+//   - notch: the real mode keeps its deviation; each pole pair (one complex state e,
+//     output Re e) keeps Re e and its derivative Re(p e), which fixes both parts of the
+//     new complex state (Im p > 0).
+// Why this split: the steady state of each mode, -r u / p, moves with w0 (notch: every
+// residue does), so keeping the modes' states, or their whole outputs, would set off a
+// transient even when nothing but w0 changed (measured: a notch N = 20 held at a constant
+// input and retuned from 5.5 to 7 rad/s moved its output by 45 % of the input within 5
+// steps when each mode kept its output); with the split a retune in steady state changes
+// nothing (tested), and the deviations (the filter's response to what the input did
+// recently) carry on.
+// Result: Q_d(1) = 1 (s Q: 0) before and after, so with the next input u_n the retuned
+// output differs from the output the filter would have given without the retune by
+// (F' - F)(u_n - u_{n-1}) (F, F' the feedthrough before and after; rounding aside):
+// zero for a held input; for Q, whose F is about dt/2 times the residue sum, far below
+// the input's step |u_n - u_{n-1}|; for s Q, in [input]/s, below |u_n - u_{n-1}| / dt
+// (that step's slope over one sample). Tested (filters gtests, test_filters.py) and
+// measured (bench_retune).
+//
+// Design cache. A simulation builds the same filters again for every run (issue 16:
+// 72 % of a 1-step hover run went to designing them), and designing (partial
+// fractions, exponentials, O(N^2) merging) costs more than copying the result: the
+// hover preset's 11 filters take 8.6 us to design (19.7 us before the real-mode
+// discretisation above) and 6.1 us to copy from the cache (dev machine, median of
+// 2001; mostly the copy's 14 allocations per filter). The constructor therefore keeps a
+// process-wide cache of designed prototypes keyed by every field of QFilterParams
+// (bit patterns of the doubles, the transfer-function coefficients included), dt and
+// derivative; a hit copies the prototype (same bits: the design is deterministic, so a
+// cached filter is identical to one designed again). The prototype is immutable and
+// shared (a retune or update of a copy never touches it). Thread-safe: a mutex guards
+// the table, a miss designs outside the lock (two threads may both design one key; the
+// results are identical, the first is kept). Bounded: at most kMaxEntries prototypes and
+// kMaxStates states in total (a design with more states than that is not cached),
+// least recently used evicted first. A prototype holds at most ~14 doubles per state
+// (coefficients, state, steady state, retune's terms and scratch) plus ~1.5 KB (vector
+// headers, key, table nodes), so the cache stays below ~8 MB (256 x 16 = 65 536 states).
+// QFilterDesignCache::set_enabled(false) bypasses it (every filter designed afresh,
+// nothing stored; what is stored stays), clear() empties it and zeroes its counters.
 
 #include <Eigen/Core>
 #include <complex>
+#include <cstddef>
 #include <string_view>
 #include <vector>
 
@@ -185,6 +251,12 @@ class QFilter {
   /// One sample: returns the output for input u and advances the state.
   /// Allocation-free.
   double update(double u);
+  /// Thesis and notch kinds: moves the bands / notches to the harmonics i * fundamental
+  /// (same N, bandwidth, cutoff and floor) and discretises again in place, keeping the
+  /// output continuous (state mapping: file comment). Validated like the params
+  /// (validate_sampling at this filter's dt); throws std::invalid_argument, leaving the
+  /// filter unchanged, on an invalid fundamental or another kind. Allocation-free.
+  void retune(double fundamental);
   /// update() over a whole signal (continuing from the current state).
   Eigen::VectorXd filter(const Eigen::Ref<const Eigen::VectorXd>& u);
   /// Steady state for the constant input u0: the next output is Q(0) u0 = u0
@@ -218,6 +290,14 @@ class QFilter {
 
  private:
   struct Continuous;
+  void design();
+  void size_bank();
+  void realise_bank();
+  void realise_thesis();
+  void realise_notch();
+  void set_modes(Continuous& c);
+  void discretise_modes();
+  void compute_steady_states();
   void build(const Continuous& c);
   void build_jordan(std::complex<double> pole, const std::vector<std::complex<double>>& output, bool pair);
 
@@ -227,6 +307,9 @@ class QFilter {
 
   // Continuous realisation: sum of r/(s-p) (real), pairs r/(s-p) + c.c. (p in the
   // upper half plane), chain, and direct feedthrough (derivative only).
+  // The real-mode arrays are sized for the most modes a retune can give; the first
+  // n_real_ are in use.
+  std::size_t n_real_ = 0;
   std::vector<double> real_pole_, real_residue_;
   std::vector<std::complex<double>> pair_pole_, pair_residue_;
   int chain_order_ = 0;
@@ -243,6 +326,14 @@ class QFilter {
   std::vector<double> real_lam_, real_in_, real_x_, real_ss_;
   std::vector<double> pair_lam_re_, pair_lam_im_, pair_in_re_, pair_in_im_;
   std::vector<double> pair_x_re_, pair_x_im_, pair_ss_re_, pair_ss_im_;
+  // Retune's state mapping (file comment): the last input; the bank's logical terms
+  // (thesis: 0 = cutoff, 2i-1 / 2i = band i's upper / lower corner; notch: 0 = the real
+  // mode) with their pole, residue of Q and realised mode (-1: cancelled); scratch.
+  double last_input_ = 0.0;
+  std::vector<double> term_pole_, term_residue_, term_value_;
+  std::vector<int> term_mode_;
+  std::vector<double> mode_value_, mode_residue_, pair_value_, pair_slope_;
+  std::vector<int> mode_map_;
   std::vector<double> chain_phi_, chain_in_, chain_x_, chain_ss_;
   // Jordan chains (repeated poles of the transfer_function kind), block b's states at
   // [jordan_start_[b], jordan_start_[b + 1]): continuous pole and output coefficients,
@@ -253,6 +344,27 @@ class QFilter {
   std::vector<double> jordan_weight_;
   std::vector<std::complex<double>> jordan_output_, jordan_phi_, jordan_in_,
       jordan_x_, jordan_ss_;
+};
+
+/// Hits, misses and contents of the design cache (q_filter.hpp, "Design cache").
+struct QFilterCacheStats {
+  std::size_t hits = 0;
+  std::size_t misses = 0;   ///< constructions that designed (cache enabled)
+  std::size_t entries = 0;  ///< prototypes held
+  std::size_t states = 0;   ///< sum of their order()
+};
+
+/// The process-wide cache of designed QFilters (file comment). All functions thread-safe.
+class QFilterDesignCache {
+ public:
+  static constexpr std::size_t kMaxEntries = 256;
+  static constexpr std::size_t kMaxStates = 1u << 16;
+  /// On by default. Off: every QFilter is designed afresh and nothing is stored.
+  static void set_enabled(bool enabled);
+  static bool enabled();
+  /// Drops every prototype and zeroes the counters.
+  static void clear();
+  static QFilterCacheStats stats();
 };
 
 }  // namespace quadrobust

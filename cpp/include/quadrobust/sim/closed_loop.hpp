@@ -168,6 +168,9 @@ class ClosedLoop {
   double gust_intensity() const { return gust_intensity_; }
   const ReferenceParams& reference_params() const { return reference_params_; }
   const Scenario& scenario() const { return scenario_; }
+  /// The true fundamental w0 [rad/s] of the periodic disturbance's series `series` (in
+  /// Scenario.periodic.series order) at time(): what a frequency estimator tracks.
+  double periodic_fundamental(int series) const;
   /// Scheduled events (Scenario.events) applied so far.
   long events_applied() const { return static_cast<long>(next_event_); }
 
@@ -228,6 +231,7 @@ class ClosedLoop {
   std::optional<VelocityDob> attitude_dob_;
   PeriodicSampler periodic_;
   bool periodic_constant_;  ///< without harmonic series D(t) is its constant offset: no grid
+  bool periodic_rotor_locked_;  ///< a series' fundamental follows the true rotor speeds
   std::optional<SampledDisturbance> sampled_;  ///< Scenario.sampled_disturbance, when given
   double half_stage_;       ///< RK4 stage spacing dt / (2 substeps)
   std::vector<Vector6d> stage_disturbance_;

@@ -134,6 +134,12 @@ struct Scenario {
   /// Ours (not in the thesis): the hover preset flying the default figure-eight
   /// (lemniscate of Gerono, half-width 2 m, one 20 s lap) under the same disturbances.
   static Scenario figure_eight();
+  /// Ours (issue 14): hover with eq 8.1 on the position channels only, its fundamental
+  /// ramping 12 -> 20 rad/s over 20 s (no attitude periodic term).
+  static Scenario hover_drifting();
+  /// Ours (issue 14): hover with eq 8.1's harmonics on the position channels at
+  /// w0 = 0.05 x the mean true rotor speed (15 rad/s at hover).
+  static Scenario hover_rotor_locked();
   /// Ours (not in the thesis): the hover preset in which rotor 0 (the mixer's first; the
   /// thesis's rotor 1) loses 30 % of its thrust and drag torque at t = 8 s.
   static Scenario hover_motor_fault();

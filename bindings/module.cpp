@@ -14,6 +14,7 @@ void define_model(py::module_& m);
 void define_environment(py::module_& m);
 void define_sensors(py::module_& m);
 void define_filters(py::module_& m);
+void define_frequency(py::module_& m);
 void define_control(py::module_& m);
 void define_estimation(py::module_& m);
 void define_allocation(py::module_& m);
@@ -31,6 +32,7 @@ PYBIND11_MODULE(_core, m) {
   define_environment(m);
   define_sensors(m);
   define_filters(m);
+  define_frequency(m);
   define_control(m);
   define_estimation(m);
   define_allocation(m);

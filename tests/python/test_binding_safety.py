@@ -81,6 +81,16 @@ def _cascade():
 # enums are built generically). Each returns a list: two different objects where a test
 # needs to tell states apart.
 FACTORIES = {
+    "PeriodicSampler": lambda: [core.PeriodicSampler(core.PeriodicDisturbance.thesis(), 5e-4),
+                                core.PeriodicSampler(core.PeriodicDisturbance.thesis_position(), 1e-3)],
+    "SampledDisturbance": lambda: [core.SampledDisturbance(_SAMPLED),
+                                   core.SampledDisturbance(core.SampledDisturbanceParams(
+                                       time=[0.0, 2.0], values=np.full((2, 6), 0.5)))],
+    "BiasAugmentedEkf": lambda: [core.BiasAugmentedEkf(core.BiasAugmentedEkfParams()),
+                                 core.BiasAugmentedEkf(core.BiasAugmentedEkfParams(accel_bias_limit=0.5))],
+    "SignalFrequencyEstimator": lambda: [core.SignalFrequencyEstimator(core.SignalFrequencyEstimatorParams(), 1e-3), core.SignalFrequencyEstimator(core.SignalFrequencyEstimatorParams(channels=1), 2e-3)],
+    "RotorSpeedFrequencyEstimator": lambda: [core.RotorSpeedFrequencyEstimator(core.RotorSpeedFrequencyEstimatorParams(), 1e-3), core.RotorSpeedFrequencyEstimator(core.RotorSpeedFrequencyEstimatorParams(ratio=2.0), 1e-3)],
+    "FrequencyLockDetector": lambda: [core.FrequencyLockDetector(core.FrequencyLockDetectorParams(), 1e-3), core.FrequencyLockDetector(core.FrequencyLockDetectorParams(window_time=2.0), 1e-3)],
     "ClosedLoop": lambda: [core.ClosedLoop(core.Scenario.hover())],
     "QuadrotorState": lambda: [core.QuadrotorState(position=[1.0, 2.0, 3.0], rotor_speeds=[1, 2, 3, 4]),
                                core.QuadrotorState(euler=[0.1, -0.2, 0.3])],
@@ -181,6 +191,11 @@ def _candidates(value):
 _VARIANTS: dict[type, list] = {}
 
 
+_SAMPLED = core.SampledDisturbanceParams(time=[0.0, 1.0], values=np.ones((2, 6)))
+#: Params classes whose fields only validate together (no one-field change is valid).
+_COUPLED_VARIANTS = {core.SampledDisturbanceParams: lambda: [_SAMPLED]}
+
+
 def variants(cls):
     """Valid non-default objects of a params class: one per field that has a non-default
     value passing validate(), then all those values at once (if that validates)."""
@@ -206,6 +221,7 @@ def variants(cls):
                 found.append(cls(**changes))
             except (TypeError, ValueError):
                 pass
+        found += _COUPLED_VARIANTS.get(cls, lambda: [])()
         _VARIANTS[cls] = found
     return _VARIANTS[cls]
 

@@ -738,17 +738,20 @@ def regime_map(preset_name: str = "hover", cutoffs: Iterable[float] = (5.0, 10.0
 
 # ---- riding out a fault (Scenario.events) ---------------------------------------------
 
-def fault_response(log: _core.SimulationLog, fault_time: float, settle_from: float = 5.0) -> dict:
+def fault_response(log: _core.SimulationLog, fault_time: float, settle_from: float = 5.0,
+                   window: float = 0.5, tolerance: float = 1.2) -> dict:
     """How a run rides out a fault at ``fault_time`` [s], from its position error norm
     |e| = |p_ref - p| [m]:
 
+    - ``before_rms_m``: RMS |e| over [settle_from, fault_time): the run's own level
+      before the fault (noise, gusts, periodic terms);
     - ``peak_m``: max |e| after the fault;
     - ``rms_m``: RMS |e| from the fault to the end;
-    - ``before_max_m``: max |e| over [settle_from, fault_time), the run's own envelope
-      before the fault;
-    - ``recovery_s``: time from the fault until |e| is back within that envelope for
-      good (the last sample above it, minus the fault time; 0 if it never left it;
-      ``inf`` if it was still outside at the end, or the run diverged).
+    - ``recovery_s``: time from the fault until the RMS of |e| over the trailing
+      ``window`` seconds is back within ``tolerance`` x ``before_rms_m``, looking from the
+      peak on (``inf`` if it never is, or the run diverged). A trailing RMS rather than
+      |e| itself: the error is noisy, and a band on single samples would be crossed by
+      the noise alone long after the vehicle has recovered.
 
     Needs a log with series (every step or decimated) covering the fault.
     """
@@ -757,20 +760,29 @@ def fault_response(log: _core.SimulationLog, fault_time: float, settle_from: flo
         raise ValueError("fault_response: the log keeps no series (Scenario.log_series False)")
     if not settle_from < fault_time:
         raise ValueError(f"settle_from ({settle_from:g} s) must be before fault_time ({fault_time:g} s)")
+    if not (window > 0 and tolerance >= 1):
+        raise ValueError(f"window ({window!r}) must be > 0 and tolerance ({tolerance!r}) >= 1")
     e = np.linalg.norm(np.asarray(log.reference_position) - np.asarray(log.position), axis=1)
     before = e[(t >= settle_from) & (t < fault_time)]
     after = t >= fault_time
     if before.size == 0 or not after.any():
         raise ValueError(f"fault_response: the log ({t[0]:g}-{t[-1]:g} s) does not cover "
                          f"[{settle_from:g}, {fault_time:g}) s and the time after the fault")
-    envelope = float(before.max())
-    out = {"before_max_m": envelope, "peak_m": float(e[after].max()),
+    baseline = float(np.sqrt(np.mean(before ** 2)))
+    k_peak = int(np.flatnonzero(after)[0] + np.argmax(e[after]))
+    out = {"before_rms_m": baseline, "peak_m": float(e[k_peak]),
            "rms_m": float(np.sqrt(np.mean(e[after] ** 2))), "diverged": bool(log.diverged)}
-    outside = np.flatnonzero(after & (e > envelope))
-    if log.diverged or (outside.size and outside[-1] == t.size - 1):
+    # trailing RMS over `window` seconds at every sample (cumulative sums)
+    power = np.concatenate([[0.0], np.cumsum(e ** 2)])
+    start = np.searchsorted(t, t - window, side="left")
+    idx = np.arange(t.size)
+    trailing = np.sqrt((power[idx + 1] - power[start]) / (idx + 1 - start))
+    full = t - t[0] >= window  # only where a whole window exists
+    calm = np.flatnonzero((idx >= k_peak) & full & (trailing <= tolerance * baseline))
+    if log.diverged or calm.size == 0:
         out["recovery_s"] = math.inf
     else:
-        out["recovery_s"] = float(t[outside[-1]] - fault_time) if outside.size else 0.0
+        out["recovery_s"] = float(t[calm[0]] - fault_time)
     return out
 
 
@@ -779,7 +791,8 @@ def fault_table(seeds: Iterable[int] = DEFAULT_SEEDS, variants: Iterable[str] = 
                 workers: int | None = None):
     """Each DOB variant (:func:`configure`) on a preset with one scheduled fault
     (default ``hover_motor_fault``): :func:`fault_response` per seed, then the mean and
-    standard deviation over the seeds that did not diverge, and the number that did.
+    standard deviation over the seeds that did not diverge (recovery time: over those
+    that recovered), and the numbers that diverged or did not recover.
     Returns a pandas DataFrame, one row per variant.
     """
     import pandas as pd
@@ -807,10 +820,15 @@ def fault_table(seeds: Iterable[int] = DEFAULT_SEEDS, variants: Iterable[str] = 
     for v in variants:
         runs = [r for k, r in zip(keys, results) if k == v]
         ok = [r for r in runs if not r["diverged"]]
-        row = {"variant": v, "runs": len(runs), "diverged": len(runs) - len(ok)}
-        for name in ("before_max_m", "peak_m", "rms_m", "recovery_s"):
+        recovered = [r for r in ok if math.isfinite(r["recovery_s"])]
+        row = {"variant": v, "runs": len(runs), "diverged": len(runs) - len(ok),
+               "not_recovered": len(ok) - len(recovered)}
+        for name in ("before_rms_m", "peak_m", "rms_m"):
             values = np.array([r[name] for r in ok], dtype=float)
             row[name] = float(values.mean()) if values.size else math.nan
             row[name + "_std"] = float(values.std()) if values.size else math.nan
+        recovery = np.array([r["recovery_s"] for r in recovered], dtype=float)
+        row["recovery_s"] = float(recovery.mean()) if recovery.size else math.nan
+        row["recovery_s_std"] = float(recovery.std()) if recovery.size else math.nan
         rows.append(row)
     return pd.DataFrame(rows)

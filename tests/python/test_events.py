@@ -280,3 +280,34 @@ def test_python_controller_sees_the_fault():
     loop.step(200, position_controller=pd)
     assert loop.events_applied == 1 and list(loop.rotor_efficiency)[0] == 0.5
     assert len(seen) == 200
+
+
+def test_fault_table_rides_out_the_motor_fault():
+    from quadrobust import experiments as ex
+
+    table = ex.fault_table(seeds=[1, 2], variants=["none", "classical", "oracle"], duration=12.0,
+                           workers=2).set_index("variant")
+    assert list(table.diverged) == [0, 0, 0]
+    # the position DOB takes up the lost thrust: a smaller peak and after-fault RMS than no DOB
+    assert table.peak_m["classical"] < 0.6 * table.peak_m["none"]
+    assert table.rms_m["classical"] < 0.6 * table.rms_m["none"]
+    assert table.peak_m["oracle"] < 0.6 * table.peak_m["none"]
+    # every run's error left its pre-fault level: the fault is felt
+    assert np.all(table.peak_m > 2 * table.before_rms_m)
+
+
+def test_fault_response_needs_a_log_that_covers_the_fault():
+    from quadrobust import experiments as ex
+
+    s = short_hover(duration=6.0)
+    s.log_series = False
+    with pytest.raises(ValueError, match="keeps no series"):
+        ex.fault_response(_core.simulate(s), 5.5)
+    s.log_series = True
+    log = _core.simulate(s)
+    with pytest.raises(ValueError, match=r"settle_from \(5 s\) must be before fault_time \(4 s\)"):
+        ex.fault_response(log, 4.0)
+    with pytest.raises(ValueError, match="does not cover"):
+        ex.fault_response(log, 7.0)
+    r = ex.fault_response(log, 5.5)  # no fault at all: the error never left its level
+    assert r["recovery_s"] <= 0.5 and r["peak_m"] < 5 * r["before_rms_m"]

@@ -13,6 +13,6 @@ from . import scenario_io  # noqa: E402,F401  (attaches Scenario.to_json/from_js
 from .results import RunResult, run  # noqa: E402,F401
 from .sweep import SweepInterrupted, save_table, sweep  # noqa: E402,F401
 from .monte_carlo import monte_carlo  # noqa: E402,F401
-from . import design, figures, provenance  # noqa: E402,F401  (design attaches QFilter.to_control)
+from . import analysis, design, figures, provenance  # noqa: E402,F401  (design attaches QFilter.to_control)
 
 __version__ = "0.1.0"

@@ -70,8 +70,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
 
 from . import _core, design
 
@@ -109,6 +107,8 @@ def _modal_from_poles(poles, residues):
             blocks_a.append(np.array([[p.real, -p.imag], [p.imag, p.real]]))
             blocks_b.append(np.array([[1.0], [0.0]]))
             blocks_c.append(np.array([[2.0 * r.real, -2.0 * r.imag]]))
+    import scipy.linalg  # here, not at import (scipy takes most of a second to import)
+
     a = scipy.linalg.block_diag(*blocks_a)
     return a, np.vstack(blocks_b), np.hstack(blocks_c)
 
@@ -142,6 +142,8 @@ def _continuous_q(params: _core.QFilterParams):
     distinct = all(abs(poles[i] - poles[j]) > 1e-6 * max(1.0, abs(poles[i]))
                    for i in range(len(poles)) for j in range(i))
     if not distinct:  # repeated poles of a user's design: the controllable companion form
+        import scipy.signal  # here, not at import: scipy.signal takes ~1 s to import
+
         a, b, c, _ = scipy.signal.tf2ss(num, den)
         return a, b, c
     upper = [z for z in poles if z.imag >= 0.0]
@@ -177,6 +179,8 @@ def q_state_space(q, dt: float | None = None, derivative: bool | None = None):
         return control.ss(a, b, c, d)
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt ({dt!r}) must be a finite sample period > 0 [s]")
+    import scipy.signal  # here, not at import: scipy.signal takes ~1 s to import
+
     ad, bd, cd, dd, _ = scipy.signal.cont2discrete((a, b, c, d), dt, method="foh")
     return control.ss(ad, bd, cd, dd, dt)
 
@@ -367,6 +371,8 @@ def _zoh(a, b, dt):
     n, m = a.shape[0], b.shape[1]
     big = np.zeros((n + m, n + m))
     big[:n, :n], big[:n, n:] = a, b
+    import scipy.linalg  # here, not at import (scipy takes most of a second to import)
+
     e = scipy.linalg.expm(big * dt)
     return e[:n, :n], e[:n, n:]
 

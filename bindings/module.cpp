@@ -22,6 +22,7 @@ void define_nested_attitude(py::module_& m);
 void define_benchmarks(py::module_& m);
 void define_reference(py::module_& m);
 void define_sim(py::module_& m);
+void define_batch(py::module_& m);
 }  // namespace quadrobust::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -40,6 +41,7 @@ PYBIND11_MODULE(_core, m) {
   define_benchmarks(m);
   define_reference(m);
   define_sim(m);
+  define_batch(m);
   // Over every class and function defined above, so nothing needs to opt in: pickling by
   // every protocol, then refusal of objects that were never initialised.
   support_every_pickle_protocol(m);

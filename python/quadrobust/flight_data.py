@@ -653,8 +653,23 @@ def px4_replay_params(log: FlightLog | None = None) -> "_core.CascadeEstimatorPa
     return _core.CascadeEstimatorParams(ekf=ekf, rate=rate, gravity=9.80665)
 
 
+class _Px4Views:
+    """What both replays' results show in PX4's frames (their ``euler`` and ``gyro_bias``
+    are ours: FLU body, NWU world)."""
+
+    @property
+    def euler_px4(self) -> np.ndarray:
+        """(N, 3) roll, pitch, yaw [rad] in PX4's convention (FRD body, NED world)."""
+        return euler_ours_to_px4(self.euler)
+
+    @property
+    def gyro_bias_px4(self) -> np.ndarray:
+        """(N, 3) gyro bias [rad/s] in body FRD."""
+        return frd_to_flu(self.gyro_bias)
+
+
 @dataclass
-class ReplayResult:
+class ReplayResult(_Px4Views):
     """Per-IMU-sample estimates of a replayed log, in our frames (body FLU, world Z up).
 
     The ``*_px4`` properties give the same estimates in PX4's convention (FRD body, NED
@@ -676,16 +691,6 @@ class ReplayResult:
     initial_gyro_bias: np.ndarray         #: (3,) [rad/s] the start used (FLU)
     input_frame: str = "FRD"              #: frame of the arrays that were replayed
     params: Any = None                    #: the CascadeEstimatorParams used
-
-    @property
-    def euler_px4(self) -> np.ndarray:
-        """(N, 3) roll, pitch, yaw [rad] in PX4's convention (FRD body, NED world)."""
-        return euler_ours_to_px4(self.euler)
-
-    @property
-    def gyro_bias_px4(self) -> np.ndarray:
-        """(N, 3) gyro bias [rad/s] in body FRD."""
-        return frd_to_flu(self.gyro_bias)
 
     @property
     def body_rates_px4(self) -> np.ndarray:
@@ -933,7 +938,7 @@ def px4_extended_params(log: FlightLog | None = None) -> "_core.BiasAugmentedEkf
 
 
 @dataclass
-class AidedReplayResult:
+class AidedReplayResult(_Px4Views):
     """Per-IMU-sample estimates of the bias-augmented EKF on a log (our frames).
 
     Has the ``time``, ``euler``, ``gyro_bias`` and ``*_px4`` members of
@@ -953,16 +958,6 @@ class AidedReplayResult:
     initial_euler: np.ndarray        #: (3,) [rad] the start used (ours)
     initial_gyro_bias: np.ndarray    #: (3,) [rad/s] (FLU)
     params: Any = None               #: the BiasAugmentedEkfParams used
-
-    @property
-    def euler_px4(self) -> np.ndarray:
-        """(N, 3) roll, pitch, yaw [rad] in PX4's convention (FRD body, NED world)."""
-        return euler_ours_to_px4(self.euler)
-
-    @property
-    def gyro_bias_px4(self) -> np.ndarray:
-        """(N, 3) gyro bias [rad/s] in body FRD."""
-        return frd_to_flu(self.gyro_bias)
 
     @property
     def accel_bias_px4(self) -> np.ndarray:

@@ -3,8 +3,11 @@
 :func:`monte_carlo` flies ``n`` samples of a base scenario whose uncertain fields
 (dotted paths, as in :func:`quadrobust.sweep.sweep`) are drawn from distributions,
 each sample flown by every variant with the same draw and run seed (a paired
-comparison). Runs are metrics-only (:func:`quadrobust.experiments.run_summary`), so
-memory stays flat; rows stream to a CSV file as they finish, and an interrupted
+comparison). Runs are metrics-only and batched: each executor task builds its
+scenarios from the variant's base and the drawn numbers, and flies them in one
+:func:`quadrobust.simulate_batch` call (C++, GIL released, no series kept), so memory
+stays flat and the Python work per run is a few tens of microseconds; rows stream to a
+CSV file as they finish, and an interrupted
 campaign resumes without rerunning finished samples. :func:`summarize` gives means,
 quantiles, bootstrap CIs and the divergence rate with a Wilson CI per variant.
 
@@ -54,14 +57,14 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from . import _core
-from .experiments import METRIC_KEYS, check_seed, check_window, summarize as _summarize_log
+from .experiments import METRIC_KEYS, check_seed, check_window
 from .progress import progress_bar
-from .sweep import SweepInterrupted, get_path, set_path
+from .sweep import SweepInterrupted, get_path
 
 __all__ = ["Uniform", "Normal", "LogNormal", "TruncatedNormal", "Scale", "parse_spec",
            "parse_spec_text", "draw_samples", "monte_carlo", "read_table", "summarize",
            "wilson_interval", "bootstrap_mean_ci", "plot_metric_distribution",
-           "plot_metric_vs_parameters", "SAMPLERS", "METRIC_COLUMNS"]
+           "plot_metric_vs_parameters", "result_summary", "SAMPLERS", "METRIC_COLUMNS"]
 
 #: Accepted ``sampler=`` values.
 SAMPLERS = ("random", "sobol")
@@ -433,16 +436,6 @@ def draw_samples(specs: Mapping[str, Any], n: int, seed: int, sampler: str = "ra
     return run_seeds, values
 
 
-def _apply(scenario, path: str, spec, base_value, value: float) -> None:
-    if isinstance(spec, Scale):
-        if isinstance(base_value, np.ndarray):
-            set_path(scenario, path, base_value * value)
-        else:
-            set_path(scenario, path, float(base_value) * value)
-    else:
-        set_path(scenario, path, float(value))
-
-
 def _check_target(scenario, path: str, spec) -> Any:
     """The base value at ``path``; ValueError if the spec cannot be applied to that field."""
     if path == "seed":
@@ -604,24 +597,157 @@ def read_table(path):
                        **exact)
 
 
-def _run_batch(jobs: list, window_start: float) -> list[dict]:
-    """Fly a batch of (key, scenario); one result per job. Module level so it pickles.
+_INDEX_PREFIX = re.compile(r"^scenarios\[\d+\]: ")
 
-    Each scenario is a private copy already set metrics-only (no series, the metrics
-    window at ``window_start``), so this is :func:`~quadrobust.experiments.run_summary`
-    without its defensive copy and second validation (simulate validates): the same
-    numbers, ~30 us less per run.
+
+def result_summary(result: _core.BatchRunResult, window_start: float) -> dict:
+    """:func:`quadrobust.experiments.summarize` of one :func:`quadrobust.simulate_batch` run.
+
+    The same dict, number for number, that ``summarize(simulate(scenario), window_start)``
+    gives for a scenario whose ``metrics_window_start`` is ``window_start`` (the loop
+    computed those metrics; NaN metrics for a run that diverged). A scenario that did not
+    validate gets only ``status``: ``'invalid: '`` and the validation message, without the
+    batch index (a table must not depend on how its runs were batched).
     """
-    out = []
-    for key, scenario in jobs:
-        try:
-            r = _summarize_log(_core.simulate(scenario), window_start)
-        except ValueError as err:  # the drawn scenario cannot fly (validate refused it)
-            r = {"status": INVALID_PREFIX + " ".join(str(err).split())}
-        except _core.DivergenceError as err:
-            r = {"status": "diverged: " + " ".join(str(err).split())}
-        out.append((key, r))
+    if result.status == "invalid":
+        return {"status": INVALID_PREFIX + " ".join(_INDEX_PREFIX.sub("", result.message).split())}
+    out = {"status": result.message, "steps": int(result.steps),
+           "wall_seconds": float(result.wall_seconds)}
+    if result.status in ("diverged", "not_run") or result.steps == 0:
+        nan = {k: math.nan for k in METRIC_KEYS}
+        out.update(rms=dict(nan), max=dict(nan), xy_hull_area=math.nan, xy_ellipse_area=math.nan)
+        return out
+    m = result.metrics
+    if m.samples == 0 or m.window_start != window_start:
+        # what summarize raises (an empty window is a wrong argument, not a result)
+        return {"status": INVALID_PREFIX + f"window_start ({window_start:g} s) is not the run's "
+                f"metrics window ({m.window_start:g} s, {m.samples} steps in it)"}
+    out.update(rms=m.rms, max=m.max, xy_hull_area=m.xy_hull_area,
+               xy_ellipse_area=m.xy_ellipse_area)
     return out
+
+
+def _run_batch(jobs: list, window_start: float) -> list[tuple]:
+    """Fly a batch of (key, scenario) in one :func:`quadrobust.simulate_batch` call; one
+    (key, :func:`result_summary`) per job. Module level so it pickles.
+
+    Each scenario's ``metrics_window_start`` must be ``window_start``; the batch forces
+    ``log_series`` off, so this is :func:`~quadrobust.experiments.run_summary` without its
+    defensive copy, its second validation and its per-run Python call: the same numbers.
+    """
+    results = _core.simulate_batch([scenario for _, scenario in jobs])
+    return [(key, result_summary(r, window_start)) for (key, _), r in zip(jobs, results)]
+
+
+#: Worker-side cache of the campaign's variant bases, unpickled once per worker process
+#: (a campaign ships them pickled once, not with every run). Key: the pickle's digest.
+_BASES_CACHE: dict[str, dict] = {}
+
+
+def _unpickled_bases(blob: tuple[str, bytes]) -> dict:
+    import pickle
+
+    token, data = blob
+    bases = _BASES_CACHE.get(token)
+    if bases is None:
+        if len(_BASES_CACHE) >= 4:  # a worker serving several campaigns keeps the latest few
+            _BASES_CACHE.pop(next(iter(_BASES_CACHE)))
+        bases = _BASES_CACHE[token] = pickle.loads(data)
+    return bases
+
+
+def _fly_draws(bases, specs: dict, window_start: float, draws: list) -> list[tuple]:
+    """Build and fly a batch of samples on the worker. Module level so it pickles.
+
+    ``bases`` maps label -> (variant base scenario, base values of the uncertain paths),
+    or is that mapping pickled (token, bytes) for executors that pickle their tasks;
+    ``draws`` is a list of ((sample, label), run seed, drawn values in ``specs`` order).
+    Building the scenarios here (a copy and a few field writes each) instead of shipping
+    them keeps the per-run work of the submitting process to a few numbers: one pickled
+    Scenario is ~6 kB and ~1.7 ms of CPU to pickle.
+    """
+    if isinstance(bases, tuple):
+        bases = _unpickled_bases(bases)
+    plans = {}
+    jobs = []
+    for key, run_seed, drawn in draws:
+        base, base_values = bases[key[1]]
+        plan = plans.get(key[1])
+        if plan is None:
+            plan = plans[key[1]] = _write_plan(base, specs, base_values)
+        s = copy.deepcopy(base)
+        _write_draws(s, plan, drawn)
+        s.seed = run_seed
+        s.metrics_window_start = window_start
+        jobs.append((key, s))
+    return _run_batch(jobs, window_start)
+
+
+def _write_plan(scenario, specs: Mapping[str, Any], base_values: Mapping[str, Any]) -> list:
+    """How to write one run's draws: the uncertain paths grouped by the struct that holds
+    them (``parameter_error.mass_scale`` and ``parameter_error.inertia_scale`` share one),
+    so each struct is read and written back once per run instead of once per path (what
+    :func:`quadrobust.sweep.set_path` does, ~20 us a path). Entries: (attribute chain to
+    the struct, [(field, column of the draw, spec, base value)])."""
+    from .sweep import _split
+
+    groups: dict[tuple, list] = {}
+    for column, (path, spec) in enumerate(specs.items()):
+        _, names = _split(scenario, path)
+        groups.setdefault(tuple(names[:-1]), []).append((names[-1], column, spec, base_values[path]))
+    return list(groups.items())
+
+
+def _write_draws(scenario, plan: list, drawn: Sequence[float]) -> None:
+    """Set one run's drawn values: a :class:`Scale` multiplies the base value (every
+    component of a vector), any other spec sets the value; the same fields and values as
+    :func:`quadrobust.sweep.set_path` path by path."""
+    for chain_names, fields in plan:
+        chain = [scenario]
+        for name in chain_names:
+            chain.append(getattr(chain[-1], name))
+        holder = chain[-1]
+        for field, column, spec, base_value in fields:
+            value = drawn[column]
+            if isinstance(spec, Scale):
+                value = base_value * value if isinstance(base_value, np.ndarray) else \
+                    float(base_value) * value
+            setattr(holder, field, value if isinstance(value, np.ndarray) else float(value))
+        # nested structs come out of pybind11 as copies: write them back up the chain
+        for parent, name, child in zip(reversed(chain[:-1]), reversed(chain_names),
+                                       reversed(chain[1:])):
+            setattr(parent, name, child)
+
+
+def _auto_batch_size(steps_per_run: int, runs: int, workers: int) -> int:
+    """Runs per task when none is given: about 100 000 control steps (0.1-0.3 s of CPU, so a
+    distributed executor's few ms per task stay under ~2 %), at most 256 runs, and small
+    enough that every worker gets at least 4 tasks."""
+    by_cost = max(1, min(256, 100_000 // max(1, steps_per_run)))
+    by_spread = max(1, -(-runs // (4 * max(1, workers))))
+    return min(by_cost, by_spread)
+
+
+def _executor_and_workers(executor):
+    """(executor to submit to, whether it is ours to shut down, worker threads it has)."""
+    if executor is None:
+        workers = os.cpu_count() or 1
+        return ThreadPoolExecutor(max_workers=workers), True, workers
+    client = None
+    if hasattr(executor, "get_executor") and hasattr(executor, "nthreads"):
+        client = executor  # a dask.distributed Client: its concurrent.futures face
+        executor = client.get_executor()
+    else:
+        client = getattr(executor, "_client", None)  # dask's ClientExecutor keeps its Client
+    workers = None
+    if client is not None:
+        try:
+            workers = sum(client.nthreads().values())
+        except Exception:  # a client that cannot answer (not connected): count cores
+            workers = None
+    if workers is None:
+        workers = getattr(executor, "_max_workers", None) or os.cpu_count() or 1
+    return executor, False, max(1, int(workers))
 
 
 def _metrics_row(r: Mapping) -> dict:
@@ -638,7 +764,7 @@ def _metrics_row(r: Mapping) -> dict:
 def monte_carlo(base: _core.Scenario, uncertainty: Mapping[str, Any], n: int, seed: int = 1, *,
                 executor: Executor | None = None, variants=None, out=None, resume: bool = True,
                 progress: bool | None = None, sampler: str = "random",
-                window_start: float | None = None, batch_size: int = 1,
+                window_start: float | None = None, batch_size: int | None = None,
                 max_in_flight: int | None = None):
     """Fly ``n`` samples of uncertain scenarios, each by every variant; one row per run.
 
@@ -657,9 +783,12 @@ def monte_carlo(base: _core.Scenario, uncertainty: Mapping[str, Any], n: int, se
         Samples (>= 1); every variant flies each.
     seed : int
         Master seed, 0 .. 2**64 - 1.
-    executor : concurrent.futures.Executor, optional
+    executor : concurrent.futures.Executor or dask.distributed.Client, optional
         Default: a thread pool with one worker per core (shut down on return). A process
-        pool or a Dask ``client.get_executor()`` give the same table (left running).
+        pool, a Dask ``client.get_executor()`` or the ``Client`` itself (then its
+        executor is used) give the same table (left running). On a multi-machine Dask
+        cluster the call is the same: ``Client("tcp://scheduler:8786")`` handed in; the
+        workers need quadrobust installed (the same version), nothing else.
     variants : dict label -> function(scenario) -> scenario, or list of names, optional
         Names are :func:`quadrobust.experiments.configure` DOB variants. Each variant is
         applied to ``base`` first, then every sample's draw to a copy of that (so a
@@ -681,9 +810,12 @@ def monte_carlo(base: _core.Scenario, uncertainty: Mapping[str, Any], n: int, se
         balance is best when ``n`` is a power of 2.
     window_start : float, optional
         Start of the metrics window [s]; default min(5, duration / 4) of the base.
-    batch_size : int
-        Runs per executor task (larger batches amortise a distributed executor's
-        per-task cost; the numbers do not depend on it).
+    batch_size : int, optional
+        Runs per executor task, flown in one :func:`quadrobust.simulate_batch` call
+        (larger batches amortise a distributed executor's per-task cost; the numbers do
+        not depend on it). Default: about 100 000 control steps per task (10 runs of
+        10 s), at most 256 runs, and at least 4 tasks per worker. Rows reach ``out`` a
+        task at a time.
     max_in_flight : int, optional
         Tasks submitted ahead of the finished ones (default 4 x cores), so the scenario
         copies waiting in the queue stay few whatever ``n`` is.
@@ -713,7 +845,8 @@ def monte_carlo(base: _core.Scenario, uncertainty: Mapping[str, Any], n: int, se
     if sampler not in SAMPLERS:
         raise ValueError(f"monte_carlo sampler ({sampler!r}) must be one of {', '.join(SAMPLERS)}")
     import numbers
-    if isinstance(batch_size, bool) or not isinstance(batch_size, numbers.Integral) or batch_size < 1:
+    if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(
+            batch_size, numbers.Integral) or batch_size < 1):
         raise ValueError(f"monte_carlo batch_size ({batch_size!r}) must be an integer >= 1")
     if max_in_flight is not None and (isinstance(max_in_flight, bool) or not isinstance(
             max_in_flight, numbers.Integral) or max_in_flight < 1):
@@ -753,16 +886,29 @@ def monte_carlo(base: _core.Scenario, uncertainty: Mapping[str, Any], n: int, se
 
     finished = {(int(s), v) for s, v in zip(done["sample"], done["variant"])}
     todo = [(i, v) for i in range(n) for v in labels if (i, v) not in finished]
+    pool, own, workers = _executor_and_workers(executor)
+    if batch_size is None:
+        steps_per_run = max(s.steps() for s in variant_bases.values())
+        batch_size = _auto_batch_size(steps_per_run, len(todo), workers)
     batches = [todo[k:k + batch_size] for k in range(0, len(todo), batch_size)]
+    # What every task needs, once: the variant bases with their base values (log_series
+    # off: the batch forces it anyway), the draws as plain numbers per run. A thread pool
+    # shares the objects; any other executor pickles its tasks, so they go pickled once.
+    shipped = {}
+    for label, s in variant_bases.items():
+        s = copy.deepcopy(s)
+        s.log_series = False
+        shipped[label] = (s, base_values[label])
+    if not isinstance(pool, ThreadPoolExecutor):
+        import pickle
 
-    def job(i: int, label: str):
-        s = copy.deepcopy(variant_bases[label])
-        for p, spec in specs.items():
-            _apply(s, p, spec, base_values[label][p], values[p][i])
-        s.seed = int(run_seeds[i])
-        s.log_series = False  # metrics-only, as run_summary: no log to allocate and fill
-        s.metrics_window_start = window_start
-        return s
+        data = pickle.dumps(shipped, protocol=pickle.HIGHEST_PROTOCOL)
+        shipped = (hashlib.sha256(data).hexdigest(), data)
+    value_columns = [values[p] for p in specs]
+
+    def draws(batch):
+        return [((i, v), int(run_seeds[i]), tuple(float(c[i]) for c in value_columns))
+                for i, v in batch]
 
     def label_row(i: int, label: str) -> dict:
         return {"sample": i, "variant": label, "seed": int(run_seeds[i]),
@@ -792,9 +938,6 @@ def monte_carlo(base: _core.Scenario, uncertainty: Mapping[str, Any], n: int, se
             handle = open(journal, "a", newline="")
         handle.flush()
 
-    own = executor is None
-    workers = os.cpu_count() or 1
-    pool = ThreadPoolExecutor(max_workers=workers) if own else executor
     window = max_in_flight or 4 * workers
     interrupted = False
     pending: set = set()
@@ -803,8 +946,8 @@ def monte_carlo(base: _core.Scenario, uncertainty: Mapping[str, Any], n: int, se
             queue = iter(batches)
             while True:
                 for batch in queue:
-                    pending.add(pool.submit(_run_batch, [((i, v), job(i, v)) for i, v in batch],
-                                            window_start))
+                    pending.add(pool.submit(_fly_draws, shipped, specs, window_start,
+                                            draws(batch)))
                     if len(pending) >= window:
                         break
                 if not pending:

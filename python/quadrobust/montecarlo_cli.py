@@ -25,6 +25,7 @@ Wiring into :mod:`quadrobust.cli`: ``add_montecarlo_parser(subparsers)`` in
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import time
@@ -74,7 +75,12 @@ def add_montecarlo_parser(subparsers) -> argparse.ArgumentParser:
                                      ".parquet")
     p.add_argument("--no-resume", action="store_true",
                    help="start over even if --out holds part of this campaign")
-    p.add_argument("--batch-size", type=int, default=1, help="runs per task (default 1)")
+    p.add_argument("--batch-size", type=int, default=None,
+                   help="runs per task, flown in one C++ call (default: about 100 000 control "
+                        "steps per task, at least 4 tasks per worker)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask cluster: the scheduler's address (tcp://host:8786; needs "
+                        "dask.distributed, and quadrobust on every worker); default: threads here")
     add_base_options(p, "of the base")
     return p
 
@@ -101,7 +107,7 @@ def run_montecarlo_command(args: argparse.Namespace) -> int:
     problem = check_base_options(args)
     if problem:
         return _error(problem)
-    if args.batch_size < 1:
+    if args.batch_size is not None and args.batch_size < 1:
         return _error(f"--batch-size ({args.batch_size}) must be >= 1")
     variants = None
     if args.variants is not None:
@@ -119,7 +125,20 @@ def run_montecarlo_command(args: argparse.Namespace) -> int:
         base.validate()
         workers = args.workers or os.cpu_count() or 1
         t0 = time.perf_counter()
-        with ThreadPoolExecutor(max_workers=workers) as pool, warnings.catch_warnings():
+        with contextlib.ExitStack() as stack:
+            if args.scheduler is not None:
+                try:
+                    from dask.distributed import Client
+                except ImportError:
+                    raise ImportError("--scheduler needs dask.distributed (pip install "
+                                      "'dask[distributed]')") from None
+                pool = stack.enter_context(Client(args.scheduler))
+                workers = sum(pool.nthreads().values())
+                where = f"threads of the Dask cluster at {args.scheduler}"
+            else:
+                pool = stack.enter_context(ThreadPoolExecutor(max_workers=workers))
+                where = "threads"
+            stack.enter_context(warnings.catch_warnings())
             warnings.simplefilter("ignore", SweepInterrupted)  # reported below as a message
             table = monte_carlo(base, uncertainty, n=args.n, seed=args.seed, executor=pool,
                                 variants=variants, out=args.out, resume=not args.no_resume,
@@ -142,5 +161,5 @@ def run_montecarlo_command(args: argparse.Namespace) -> int:
     extra = f", summary -> {args.summary}" if args.summary else ""
     print(f"quadrobust montecarlo {args.preset}: {len(table)} runs ({args.n} samples x "
           f"{len(table.attrs['variants'])} variants, {ok} ok) in {wall:.2f} s on {workers} "
-          f"threads -> {args.out}{extra}")
+          f"{where} -> {args.out}{extra}")
     return 0

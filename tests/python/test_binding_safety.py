@@ -81,6 +81,7 @@ def _cascade():
 # enums are built generically). Each returns a list: two different objects where a test
 # needs to tell states apart.
 FACTORIES = {
+    "BatchRunResult": lambda: list(core.simulate_batch([_short_hover(0.01), _short_hover(0.02)])),
     "PeriodicSampler": lambda: [core.PeriodicSampler(core.PeriodicDisturbance.thesis(), 5e-4),
                                 core.PeriodicSampler(core.PeriodicDisturbance.thesis_position(), 1e-3)],
     "SampledDisturbance": lambda: [core.SampledDisturbance(_SAMPLED),
@@ -189,6 +190,12 @@ def _candidates(value):
 
 
 _VARIANTS: dict[type, list] = {}
+
+
+def _short_hover(duration):
+    s = core.Scenario.hover()
+    s.duration = duration
+    return s
 
 
 _SAMPLED = core.SampledDisturbanceParams(time=[0.0, 1.0], values=np.ones((2, 6)))

@@ -149,6 +149,12 @@ def values_for(current):
                                 + [np.full(array.shape, h) for h in (0.0, -1.0, math.nan, math.inf, 1e300)]
                                 + [np.zeros(size + 1), "x", None, 5.0])
         return entry | st.tuples(st.just("set"), whole)
+    if isinstance(current, tuple):  # Scenario.events: whole schedules, flyable or not
+        E = qr.ScenarioEvent
+        schedules = [[], [E.rotor_fault(0.05, 1, 0.8)], [E.mass(0.02, -0.1), E.gust(0.01, [2.0, 0.0, 0.0], 1.0)],
+                     [E.dropout(0.0, 0.05, "imu"), E.wind(0.03, [0.0, 3.0, 0.0])], [E.mass(0.0, -50.0)],
+                     [E.rotor_fault(1e9, 0, 0.5)], [3.0], "x", None, 5.0]
+        return st.tuples(st.just("set"), st.sampled_from(schedules))
     if _is_params(current) or type(current).__name__ == "PeriodicDisturbance":
         return st.tuples(st.just("set"), st.sampled_from([None, 42, "x", qr.PeriodicDisturbance()]))
     return st.tuples(st.just("set"), _scalar(current))

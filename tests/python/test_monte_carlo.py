@@ -185,10 +185,11 @@ def test_reference_table_is_a_paired_campaign(reference):
 
 
 def test_same_table_on_other_thread_counts_and_batches(reference):
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        one = monte_carlo(short_hover(), UNCERTAINTY, n=N, seed=11, variants=VARIANTS,
-                          executor=pool, batch_size=5, progress=False)
-    pd.testing.assert_frame_equal(deterministic(one), deterministic(reference))
+    for batch_size in (1, 5):
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            one = monte_carlo(short_hover(), UNCERTAINTY, n=N, seed=11, variants=VARIANTS,
+                              executor=pool, batch_size=batch_size, progress=False)
+        pd.testing.assert_frame_equal(deterministic(one), deterministic(reference))
     other = monte_carlo(short_hover(), UNCERTAINTY, n=N, seed=12, variants=VARIANTS,
                         progress=False)
     assert not deterministic(other).equals(deterministic(reference))
@@ -202,17 +203,124 @@ def test_same_table_on_a_process_pool(reference):
 
 
 def test_same_table_on_a_dask_local_cluster(reference):
-    distributed = pytest.importorskip("dask.distributed")
-    # worker processes, as on a real cluster (every task's scenarios are pickled). The
-    # scheduler's HTTP server on any free port: 8787 may be held by another run.
+    distributed = pytest.importorskip(
+        "dask.distributed", reason="dask.distributed is not installed (pip install "
+        "'dask[distributed]', in the 'test' extra): the Dask LocalCluster check is skipped")
+    # worker processes, as on a real cluster (every task is pickled). The scheduler's HTTP
+    # server on any free port: 8787 may be held by another run.
     http_anywhere = {"dashboard_address": "127.0.0.1:0"}
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None, scheduler_kwargs=http_anywhere) as cluster, \
             distributed.Client(cluster) as client:
         table = monte_carlo(short_hover(), UNCERTAINTY, n=N, seed=11, variants=VARIANTS,
                             executor=client.get_executor(), batch_size=4, progress=False)
+        # the Client itself handed in (what a multi-machine cluster is given), default batches
+        direct = monte_carlo(short_hover(), UNCERTAINTY, n=N, seed=11, variants=VARIANTS,
+                             executor=client, progress=False)
         assert len(client.scheduler_info()["workers"]) == 2
     pd.testing.assert_frame_equal(deterministic(table), deterministic(reference))
+    pd.testing.assert_frame_equal(deterministic(direct), deterministic(reference))
+
+
+# ----------------------------------------------------------------------------- the C++ batch
+
+def batch_scenarios():
+    """Runs that differ in what a batch must keep apart: variants, seeds, a decimated and a
+    full log (the batch drops both), a tracking reference, a divergence."""
+    out = []
+    for variant, seed in [("classical", 1), ("thesis", 2), ("oracle", 3), ("none", 4),
+                          ("notch", 5)]:
+        s = qr.experiments.configure(short_hover(1.0), variant)
+        s.seed = seed
+        s.metrics_window_start = 0.25
+        out.append(s)
+    out[1].log_every = 7
+    out[2].log_series = False
+    helix = qr.Scenario.helix()
+    helix.duration, helix.metrics_window_start = 1.0, 0.5
+    out.append(helix)
+    fragile = short_hover(1.0)
+    fragile.max_position_error = 0.01  # trips the divergence check within the run
+    fragile.metrics_window_start = 0.0
+    out.append(fragile)
+    return out
+
+
+def same_float(a, b):
+    return a == b or (math.isnan(a) and math.isnan(b))
+
+
+def test_batch_equals_per_scenario_simulate_bit_for_bit():
+    scenarios = batch_scenarios()
+    results = qr.simulate_batch(scenarios)
+    assert len(results) == len(scenarios)
+    for s, r in zip(scenarios, results):
+        log = qr.simulate(s)
+        expected = "diverged" if log.diverged else "completed"
+        assert r.status == expected and r.diverged == log.diverged
+        assert (r.steps, r.message, r.allocation_fallbacks, r.hover_reference) == \
+            (log.steps, log.message, log.allocation_fallbacks, log.hover_reference)
+        assert r.divergence_time == log.divergence_time
+    # bit for bit: every metric of every run equals simulate()'s (no tolerance)
+    for s, r in zip(scenarios, results):
+        log = qr.simulate(s)
+        if log.diverged:
+            continue
+        m = log.metrics()
+        assert r.metrics.rms == m.rms and r.metrics.max == m.max
+        assert same_float(r.metrics.xy_hull_area, m.xy_hull_area)
+        assert same_float(r.metrics.xy_ellipse_area, m.xy_ellipse_area)
+        assert (r.metrics.window_start, r.metrics.samples) == (m.window_start, m.samples)
+    assert results[-1].status == "diverged" and results[-1].steps < scenarios[-1].steps()
+    assert math.isnan(results[5].metrics.xy_hull_area)  # the helix is not a hover run
+    # the scenarios given are not changed (the batch flies its own metrics-only copies)
+    assert scenarios[1].log_series and scenarios[1].log_every == 7
+    # what monte_carlo tabulates from a batch run is run_summary's dict, number for number
+    from quadrobust.monte_carlo import result_summary
+    for s, r in zip(scenarios[:5], results[:5]):
+        assert result_summary(r, 0.25) | {"wall_seconds": 0} == \
+            qr.experiments.run_summary(s, 0.25) | {"wall_seconds": 0}
+    # results pickle (a Dask task can return them as they are)
+    import pickle
+    back = pickle.loads(pickle.dumps(results[0]))
+    assert (back.status, back.steps, back.metrics.rms) == \
+        (results[0].status, results[0].steps, results[0].metrics.rms)
+
+
+def test_a_bad_scenario_in_a_batch_is_reported_with_its_index():
+    good = short_hover(0.5)
+    good.metrics_window_start = 0.1
+    bad = short_hover(0.5)
+    bad.parameter_error.inertia_scale = -0.5
+    results = qr.simulate_batch([good, bad, good])
+    assert [r.status for r in results] == ["completed", "invalid", "completed"]
+    assert results[1].message.startswith("scenarios[1]: ParameterError.inertia_scale (-0.5) "
+                                         "must be"), results[1].message
+    assert results[1].steps == 0
+    assert results[0].metrics.rms == results[2].metrics.rms == qr.simulate(good).metrics().rms
+    with pytest.raises(ValueError, match=r"^scenarios\[1\]: ParameterError.inertia_scale \(-0.5\)"):
+        qr.simulate_batch([good, bad, good], check_first=True)
+    assert qr.simulate_batch([]) == []
+
+
+def test_a_batch_of_short_runs_stops_on_ctrl_c():
+    import signal
+    import threading
+    import time
+
+    # 0.5 s runs (500 steps) never reach the loop's own poll (every 4096 steps): the batch
+    # polls between runs. 2000 runs are ~1.5 s of CPU; the interrupt comes after 0.1 s.
+    scenarios = [short_hover(0.5)] * 2000
+    timer = threading.Timer(0.1, signal.raise_signal, (signal.SIGINT,))
+    t0 = time.thread_time()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            qr.simulate_batch(scenarios)
+    finally:
+        timer.cancel()
+    # the batch's own CPU (this thread's): it stopped early, it was not run to its end
+    assert time.thread_time() - t0 < 0.6
 
 
 def test_function_variants_and_divergence_are_rows():
@@ -335,8 +443,8 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_completes(tmp_path, reference
     out = tmp_path / "mc.csv"
     with InterruptedPool(k=9) as pool, pytest.warns(qr.SweepInterrupted, match="interrupted"):
         part = monte_carlo(short_hover(), UNCERTAINTY, n=N, seed=11, variants=VARIANTS, out=out,
-                           executor=pool, max_in_flight=3, progress=False)
-    assert part.attrs["interrupted"] and 0 < len(part) <= 8  # 8 tasks went in before it
+                           executor=pool, max_in_flight=3, batch_size=1, progress=False)
+    assert part.attrs["interrupted"] and 0 < len(part) <= 8  # 8 one-run tasks went in before it
     pd.testing.assert_frame_equal(deterministic(part),
                                   deterministic(reference.merge(part[["sample", "variant"]])),
                                   check_dtype=False)

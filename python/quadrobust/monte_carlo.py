@@ -627,7 +627,7 @@ def result_summary(result: _core.BatchRunResult, window_start: float) -> dict:
     return out
 
 
-def _run_batch(jobs: list, window_start: float) -> list[tuple]:
+def run_batch(jobs: list, window_start: float) -> list[tuple]:
     """Fly a batch of (key, scenario) in one :func:`quadrobust.simulate_batch` call; one
     (key, :func:`result_summary`) per job. Module level so it pickles.
 
@@ -680,7 +680,7 @@ def _fly_draws(bases, specs: dict, window_start: float, draws: list) -> list[tup
         s.seed = run_seed
         s.metrics_window_start = window_start
         jobs.append((key, s))
-    return _run_batch(jobs, window_start)
+    return run_batch(jobs, window_start)
 
 
 def _write_plan(scenario, specs: Mapping[str, Any], base_values: Mapping[str, Any]) -> list:
@@ -719,7 +719,7 @@ def _write_draws(scenario, plan: list, drawn: Sequence[float]) -> None:
             setattr(parent, name, child)
 
 
-def _auto_batch_size(steps_per_run: int, runs: int, workers: int) -> int:
+def auto_batch_size(steps_per_run: int, runs: int, workers: int) -> int:
     """Runs per task when none is given: about 100 000 control steps (0.1-0.3 s of CPU, so a
     distributed executor's few ms per task stay under ~2 %), at most 256 runs, and small
     enough that every worker gets at least 4 tasks."""
@@ -889,7 +889,7 @@ def monte_carlo(base: _core.Scenario, uncertainty: Mapping[str, Any], n: int, se
     pool, own, workers = _executor_and_workers(executor)
     if batch_size is None:
         steps_per_run = max(s.steps() for s in variant_bases.values())
-        batch_size = _auto_batch_size(steps_per_run, len(todo), workers)
+        batch_size = auto_batch_size(steps_per_run, len(todo), workers)
     batches = [todo[k:k + batch_size] for k in range(0, len(todo), batch_size)]
     # What every task needs, once: the variant bases with their base values (log_series
     # off: the batch forces it anyway), the draws as plain numbers per run. A thread pool

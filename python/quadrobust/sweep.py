@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from . import _core
-from .experiments import METRIC_KEYS, check_seed, check_window, run_summary
+from .experiments import METRIC_KEYS, check_seed, check_window
 from .progress import progress_bar
 
 __all__ = ["sweep", "expand_grid", "set_path", "get_path", "save_table", "table_format",
@@ -214,9 +214,13 @@ def _describe(label: Mapping[str, Any]) -> str:
     return ", ".join(f"{k}={v!r}" if isinstance(v, str) else f"{k}={v}" for k, v in label.items())
 
 
-def _raise_naming_run(err: Exception, label: Mapping[str, Any]) -> None:
-    """Re-raise a run's exception with its grid point and seed in front of the message."""
-    message = f"sweep run {_describe(label)}: {err}"
+def _raise_naming_run(err: Exception, label: Mapping[str, Any], last: Mapping[str, Any] | None = None) -> None:
+    """Re-raise a run's exception with its grid point and seed in front of the message (a
+    task of several runs: its first and last)."""
+    if last is None:
+        message = f"sweep run {_describe(label)}: {err}"
+    else:
+        message = f"sweep runs {_describe(label)} .. {_describe(last)}: {err}"
     try:
         named = type(err)(message)
     except Exception:  # an exception type that does not take a message: keep it as it is
@@ -226,7 +230,8 @@ def _raise_naming_run(err: Exception, label: Mapping[str, Any]) -> None:
 
 def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
           seeds: Iterable[int] = (1,), executor: Executor | None = None,
-          window_start: float = 5.0, progress: bool | None = None, save_partial=None):
+          window_start: float = 5.0, progress: bool | None = None, save_partial=None,
+          batch_size: int | None = None):
     """Run every grid point for every seed; one DataFrame row per run.
 
     Parameters
@@ -259,6 +264,12 @@ def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
         re-raising. A sweep that completes writes nothing. An exception raised by
         a run is re-raised, same type, with the run's grid point and seed in front of
         its message.
+    batch_size : int, optional
+        Runs per task: each task flies its runs in one C++ call
+        (:func:`quadrobust.simulate_batch`, metrics only), so the per-run Python cost
+        (a future, a copy, a second validation) is paid once per task. Default: about
+        100 000 control steps per task and at least 4 tasks per worker. Every batch size
+        gives the same numbers; Ctrl-C and ``save_partial`` keep whole finished tasks.
 
     Returns
     -------
@@ -295,11 +306,20 @@ def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
                 check_window(window_start, job)
             except ValueError as err:  # say which grid point cannot fly, before any run
                 raise ValueError(f"sweep run {_describe(label)}: {err}") from None
+            # what run_summary would fly: metrics of this window, computed in the loop
+            job.metrics_window_start = window_start
+            job.log_series = False
             jobs.append(job)
             labels.append(label)
+    if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(batch_size, int)
+                                   or batch_size < 1):
+        raise ValueError(f"sweep batch_size ({batch_size!r}) must be an integer >= 1")
+
+    from .monte_carlo import auto_batch_size, run_batch  # (monte_carlo imports this module)
 
     results: list[dict | None] = [None] * len(jobs)
     futures: list = []
+    chunks: list[range] = []
 
     def frame():
         rows = [_row(label, r) for label, r in zip(labels, results) if r is not None]
@@ -308,25 +328,40 @@ def sweep(base_scenario: _core.Scenario, grid: Mapping[str, Iterable[Any]],
         out.attrs["runs_total"] = len(jobs)
         return out
 
+    def store(chunk, summaries):
+        for i, r in summaries:
+            if r["status"].startswith("invalid"):  # validated above: a broken rule, say where
+                raise RuntimeError(f"sweep run {_describe(labels[i])}: {r['status']}")
+            results[i] = r
+
     def collect_done():
-        for i, f in enumerate(futures):
-            if results[i] is None and f.done() and not f.cancelled() and f.exception() is None:
-                results[i] = f.result()
+        for chunk, f in zip(chunks, futures):
+            if f.done() and not f.cancelled() and f.exception() is None:
+                store(chunk, f.result())
 
     own = executor is None
+    workers = (os.cpu_count() or 1) if own else getattr(executor, "_max_workers", os.cpu_count() or 1)
     pool = ThreadPoolExecutor(max_workers=os.cpu_count() or 1) if own else executor
+    if batch_size is None:
+        steps = max((job.steps() * job.substeps for job in jobs), default=1)
+        batch_size = auto_batch_size(steps, len(jobs), workers)
     interrupted = False
     try:
         with progress_bar(len(jobs), "sweep", progress) as bar:
-            for job in jobs:  # appended one by one, so Ctrl-C here still cancels them
-                futures.append(pool.submit(run_summary, job, window_start))
-            index = {f: i for i, f in enumerate(futures)}
+            for start in range(0, len(jobs), batch_size):  # one by one: Ctrl-C here cancels them
+                chunk = range(start, min(start + batch_size, len(jobs)))
+                chunks.append(chunk)
+                futures.append(pool.submit(run_batch, [(i, jobs[i]) for i in chunk], window_start))
+            index = {f: k for k, f in enumerate(futures)}
             for f in as_completed(futures):
+                chunk = chunks[index[f]]
                 try:
-                    results[index[f]] = f.result()
+                    summaries = f.result()
                 except Exception as err:
-                    _raise_naming_run(err, labels[index[f]])
-                bar.update(1)
+                    _raise_naming_run(err, labels[chunk[0]],
+                                      labels[chunk[-1]] if len(chunk) > 1 else None)
+                store(chunk, summaries)
+                bar.update(len(chunk))
     except KeyboardInterrupt:
         interrupted = True
         for f in futures:

@@ -173,7 +173,8 @@ def test_ctrl_c_returns_and_saves_what_finished(base, tmp_path):
     grid = {"position_dob.n_bandpass": [0, 3, 5]}
     pool = _StallingExecutor(finish=4, total=6)
     with pytest.warns(SweepInterrupted, match=r"the 4 of 6 runs that finished; saved to .*part"):
-        df = qr.sweep(base, grid, seeds=[1, 2], executor=pool, save_partial=tmp_path / "part.csv")
+        df = qr.sweep(base, grid, seeds=[1, 2], executor=pool, save_partial=tmp_path / "part.csv",
+                      batch_size=1)
     assert df.attrs["interrupted"] and df.attrs["runs_total"] == 6 and len(df) == 4
     assert df["position_dob.n_bandpass"].tolist() == [0, 0, 3, 3]
     assert df.seed.tolist() == [1, 2, 1, 2]
@@ -188,7 +189,7 @@ def test_ctrl_c_returns_and_saves_what_finished(base, tmp_path):
 def test_nothing_finished_gives_an_empty_table_with_the_columns(base):
     pool = _StallingExecutor(finish=0, total=2)
     with pytest.warns(SweepInterrupted, match="the 0 of 2 runs"):
-        df = qr.sweep(base, {"duration": [6.0]}, seeds=[1, 2], executor=pool)
+        df = qr.sweep(base, {"duration": [6.0]}, seeds=[1, 2], executor=pool, batch_size=1)
     assert len(df) == 0 and {"duration", "seed", "rms_x", "wall_seconds"} <= set(df.columns)
 
 
@@ -290,17 +291,41 @@ def test_an_invalid_grid_point_is_named(base):
 
 
 def test_an_exception_inside_a_run_names_its_grid_point_and_seed(base, monkeypatch):
-    sweep_module = sys.modules["quadrobust.sweep"]
+    mc = sys.modules["quadrobust.monte_carlo"]
+    real = mc.run_batch
 
-    def broken(scenario, window_start):
-        if scenario.position_dob.q.n_bandpass == 3 and scenario.seed == 2:
-            raise RuntimeError("solver failed")
-        return run_summary(scenario, window_start)
+    def broken(jobs, window_start):
+        for _, scenario in jobs:
+            if scenario.position_dob.q.n_bandpass == 3 and scenario.seed == 2:
+                raise RuntimeError("solver failed")
+        return real(jobs, window_start)
 
-    monkeypatch.setattr(sweep_module, "run_summary", broken)
+    monkeypatch.setattr(mc, "run_batch", broken)
     with pytest.raises(RuntimeError, match=r"^sweep run position_dob.n_bandpass=3, seed=2: "
                                            r"solver failed$"):
-        qr.sweep(base, {"position_dob.n_bandpass": [0, 3]}, seeds=[1, 2])
+        qr.sweep(base, {"position_dob.n_bandpass": [0, 3]}, seeds=[1, 2], batch_size=1)
+    # in a task of several runs the message names the task's first and last run
+    with pytest.raises(RuntimeError, match=r"^sweep runs position_dob.n_bandpass=3, seed=1 \.\. "
+                                           r"position_dob.n_bandpass=3, seed=2: solver failed$"):
+        qr.sweep(base, {"position_dob.n_bandpass": [0, 3]}, seeds=[1, 2], batch_size=2)
+
+
+def test_every_batch_size_gives_the_per_run_numbers(base):
+    grid = {"position_dob.n_bandpass": [0, 3], "position_dob.q.cutoff": [8.0, 12.0]}
+    tables = [_numbers(qr.sweep(base, grid, seeds=[1, 2, 3], batch_size=b)) for b in (None, 1, 5, 100)]
+    for t in tables[1:]:
+        pd.testing.assert_frame_equal(t, tables[0], check_exact=True)
+    # each row is what run_summary gives for that run alone
+    for row in tables[0].itertuples():
+        s = copy.deepcopy(base)
+        q = s.position_dob.q
+        q.n_bandpass, q.cutoff = row._1, row._2
+        s.position_dob.q = q
+        s.seed = row.seed
+        alone = run_summary(s, 5.0)
+        assert (row.rms_x, row.max_psi, row.status) == (alone["rms"]["x"], alone["max"]["psi"], alone["status"])
+    with pytest.raises(ValueError, match=r"sweep batch_size \(0\) must be an integer >= 1"):
+        qr.sweep(base, grid, batch_size=0)
 
 
 def test_metrics_only_and_decimated_runs_sweep_with_any_window(base):

@@ -222,15 +222,15 @@ def test_seeds_outside_the_uint64_range_are_usage_errors(text, capsys):
 
 
 def test_an_error_inside_a_run_names_its_grid_point_and_seed(capsys, monkeypatch):
-    sweep_module = sys.modules["quadrobust.sweep"]
-    real = sweep_module.run_summary
+    mc = sys.modules["quadrobust.monte_carlo"]  # where the sweep's tasks fly their runs
+    real = mc.run_batch
 
-    def fails_on_seed_2(scenario, window_start):
-        if scenario.seed == 2:
+    def fails_on_seed_2(jobs, window_start):
+        if any(scenario.seed == 2 for _, scenario in jobs):
             raise MemoryError("std::bad_alloc")
-        return real(scenario, window_start)
+        return real(jobs, window_start)
 
-    monkeypatch.setattr(sweep_module, "run_summary", fails_on_seed_2)
+    monkeypatch.setattr(mc, "run_batch", fails_on_seed_2)
     assert _run(["hover", "--grid", "position_dob.q.n_bandpass=3", "--seeds", "2",
                  "--duration", "2", "--workers", "1"]) == 2
     err = capsys.readouterr().err

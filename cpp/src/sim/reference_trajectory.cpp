@@ -166,11 +166,13 @@ void ReferenceParams::validate() const {
     throw std::invalid_argument(std::string(kOwner) + ".sample_time (" + std::to_string(n) +
                                 " samples) must have at least 2 samples");
   }
+  // Field names are formatted only for the sample that fails (a long recording is checked
+  // at every validate(), i.e. before every run).
+  const auto name_of = [](const char* name, Eigen::Index i) { return std::string(name) + "[" + std::to_string(i) + "]"; };
   for (Eigen::Index i = 0; i < n; ++i) {
-    const std::string field = "sample_time[" + std::to_string(i) + "]";
-    require_finite(kOwner, field, sample_time[i]);
+    if (!std::isfinite(sample_time[i])) require_finite(kOwner, name_of("sample_time", i), sample_time[i]);
     if (i > 0 && !(sample_time[i] > sample_time[i - 1])) {
-      throw_invalid_field(kOwner, field, sample_time[i],
+      throw_invalid_field(kOwner, name_of("sample_time", i), sample_time[i],
                           "be > sample_time[" + std::to_string(i - 1) + "] (" +
                               format_value(sample_time[i - 1]) + "): times strictly increasing");
     }
@@ -180,6 +182,7 @@ void ReferenceParams::validate() const {
   const auto require_finite_rows = [](const char* name, const Eigen::MatrixX3d& m) {
     for (Eigen::Index i = 0; i < m.rows(); ++i) {
       for (int j = 0; j < 3; ++j) {
+        if (std::isfinite(m(i, j))) continue;
         require_finite(kOwner, std::string(name) + "[" + std::to_string(i) + ", " + std::to_string(j) + "]",
                        m(i, j));
       }
@@ -206,10 +209,9 @@ void ReferenceParams::validate() const {
                                 ", one per sample_time");
   }
   for (Eigen::Index i = 0; i < sample_yaw.size(); ++i) {
-    const std::string field = "sample_yaw[" + std::to_string(i) + "]";
-    require_finite(kOwner, field, sample_yaw[i]);
+    if (!std::isfinite(sample_yaw[i])) require_finite(kOwner, name_of("sample_yaw", i), sample_yaw[i]);
     if (i > 0 && std::abs(sample_yaw[i] - sample_yaw[i - 1]) > kPi) {
-      throw_invalid_field(kOwner, field, sample_yaw[i],
+      throw_invalid_field(kOwner, name_of("sample_yaw", i), sample_yaw[i],
                           "be within pi of sample_yaw[" + std::to_string(i - 1) + "] (" +
                               format_value(sample_yaw[i - 1]) + "): yaw samples must be unwrapped");
     }

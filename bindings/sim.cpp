@@ -176,11 +176,16 @@ void for_each_log_series(F&& f) {
     "(N, 6) rate KF covariance diagonal [(rad/s)^2 x3, (rad/s^2)^2 x3] (NaN without the KF)");
   f("attitude_command", &SimulationLog::attitude_command,
     "(N, 4) allocator output phi_r, theta_r, psi_r [rad], U1 [N], before the reference filter");
+  f("fundamental_estimate", &SimulationLog::fundamental_estimate,
+    "(N,) [rad/s] the position DOB's frequency estimate (position_dob.tracking; NaN without tracking)");
+  f("fundamental_true", &SimulationLog::fundamental_true,
+    "(N,) [rad/s] true fundamental of the periodic disturbance's first series at t_k (NaN without one)");
   f("allocation_iterations", &SimulationLog::allocation_iterations,
     "(N,) optimiser iterations (0 with the analytical allocation)");
   f("status", &SimulationLog::status,
     "(N,) bits: 1 a limit of the allocation acted (closed form: thrust/tilt; optimiser: a magnitude "
-    "or rate bound), 2 a rotor clipped, 4 allocation fell back");
+    "or rate bound), 2 a rotor clipped, 4 allocation fell back, 8 position DOB tracking trusted its "
+    "frequency estimate (the retuned DOB's estimate was fed forward, not the classical fallback's)");
 }
 
 }  // namespace
@@ -215,13 +220,34 @@ void define_sim(py::module_& m) {
       .field("gravity", &PassThroughEstimatorParams::gravity, "g of the nominal model [m/s^2]")
       .finish();
 
+  auto tracking_mode = bind_string_enum<TrackingMode>(
+      m, "TrackingMode", "Whether a DOB slot's Q filter follows the disturbance's fundamental online.",
+      {{"none", TrackingMode::none, "the Q keeps q.fundamental"},
+       {"signal", TrackingMode::signal,
+        "SignalFrequencyEstimator on a parallel classical DOB's estimate; classical fallback while unlocked"},
+       {"rotor_speed", TrackingMode::rotor_speed,
+        "RotorSpeedFrequencyEstimator on the true rotor speeds x a known ratio; classical fallback "
+        "while out of its limits"}});
+
   auto dob_settings =
       ParamsClass<DobSettings>(m, "DobSettings", "One disturbance-observer slot of a scenario.")
           .field("mode", &DobSettings::mode, "'none', 'observer' or 'oracle'")
           .field("q", &DobSettings::q, "Q filter of the observer (used when mode is 'observer')")
+          .field("tracking", &DobSettings::tracking,
+                 "'none', 'signal' or 'rotor_speed' (position DOB only; needs mode 'observer' and a "
+                 "thesis or notch q with n_bandpass >= 1)")
+          .field("signal_tracking", &DobSettings::signal_tracking,
+                 "SignalFrequencyEstimatorParams for tracking 'signal' (its limits must be fundamentals "
+                 "q accepts)")
+          .field("rotor_speed_tracking", &DobSettings::rotor_speed_tracking,
+                 "RotorSpeedFrequencyEstimatorParams for tracking 'rotor_speed' (ratio = w0 / mean rotor speed)")
+          .field("retune_threshold", &DobSettings::retune_threshold,
+                 "[rad/s] >= 0: retune q only when the estimate moved more than this from its tuning")
           .finish();
   enum_property(dob_settings, "mode", &DobSettings::mode, "'none', 'observer' or 'oracle'",
                 dob_mode);
+  enum_property(dob_settings, "tracking", &DobSettings::tracking, "'none', 'signal' or 'rotor_speed'",
+                tracking_mode);
 
 
   ParamsClass<SampledDisturbanceParams> sampled(
@@ -619,6 +645,14 @@ void define_sim(py::module_& m) {
       .def_property_readonly("steps", &ClosedLoop::steps, "control steps completed")
       .def_property_readonly("total_steps", &ClosedLoop::total_steps, "the scenario's steps")
       .def_property_readonly("done", &ClosedLoop::done, "True when the run cannot step further")
+      .def_property_readonly("fundamental_estimate", &ClosedLoop::fundamental_estimate,
+                             "position DOB tracking: the last step's frequency estimate [rad/s] (NaN without)")
+      .def_property_readonly("tracking_locked", &ClosedLoop::tracking_locked,
+                             "position DOB tracking trusted its estimate on the last step")
+      .def_property_readonly("tuned_fundamental", &ClosedLoop::tuned_fundamental,
+                             "the fundamental the tracked position Q is tuned to now [rad/s]")
+      .def_property_readonly("position_dob_retunes", &ClosedLoop::position_dob_retunes,
+                             "retunes of the position DOB's Q filters so far")
       .def_property_readonly("diverged", &ClosedLoop::diverged, "True if the run diverged")
       .def_property_readonly("interrupted", &ClosedLoop::interrupted, "True if Ctrl-C stopped the run")
       .def_property_readonly("message", &ClosedLoop::message, "'ok' or why the run stopped")

@@ -832,3 +832,129 @@ def fault_table(seeds: Iterable[int] = DEFAULT_SEEDS, variants: Iterable[str] = 
         row["recovery_s_std"] = float(recovery.std()) if recovery.size else math.nan
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+# ---- unknown and drifting disturbance frequencies (issue 14) ----------------------------
+
+#: The Q designs the tracking study compares, all on the position DOB only (the attitude
+#: DOB keeps the preset's): our notch (N = 5, 2 sigma = 20) and the thesis bank (N = 5,
+#: 2 sigma = 30 with its 1 rad/s floor), each fixed or following an estimate of w0.
+TRACKING_KINDS = {"notch": {"kind": "notch", "n_bandpass": DEFAULT_N_BANDPASS,
+                            "bandwidth": NOTCH_DEFAULT_BANDWIDTH, "lower_corner_floor": 0.0},
+                  "thesis": {"kind": "thesis", "n_bandpass": DEFAULT_N_BANDPASS,
+                             "bandwidth": THESIS_DEFAULT_BANDWIDTH, "lower_corner_floor": 1.0}}
+
+#: The frequency range the trackers search [rad/s]: it holds every case of the study
+#: (12-20 rad/s and the mistuned starts 12-18), and max <= 2 min keeps the estimator off
+#: the second harmonic (frequency_estimator_signal.hpp).
+TRACKING_RANGE = (11.0, 22.0)
+#: Rotor-locked ratio of Scenario.hover_rotor_locked (w0 = ratio x mean rotor speed).
+ROTOR_LOCKED_RATIO = 0.05
+
+
+def _position_q(scenario: _core.Scenario, kind: str, fundamental: float) -> _core.Scenario:
+    s = copy.deepcopy(scenario)
+    slot = s.position_dob
+    slot.mode = "observer"
+    q = slot.q
+    for name, value in TRACKING_KINDS[kind].items():
+        setattr(q, name, value)
+    q.fundamental = fundamental
+    slot.q = q
+    s.position_dob = slot
+    return s
+
+
+def tracked(scenario: _core.Scenario, kind: str, start: float, source: str = "signal") -> _core.Scenario:
+    """``scenario`` with its position DOB's Q of ``kind`` ('notch' or 'thesis') starting at
+    w0 = ``start`` [rad/s] and following an estimate of the fundamental: ``source`` 'signal'
+    (the adaptive notch on a classical DOB's estimate, 3 harmonic notches, range
+    :data:`TRACKING_RANGE`) or 'rotor_speed' (w0 = :data:`ROTOR_LOCKED_RATIO` x the mean
+    rotor speed, the ratio known). The settings are chosen once, here, for every case."""
+    s = _position_q(scenario, kind, start)
+    slot = s.position_dob
+    slot.tracking = source
+    lo, hi = TRACKING_RANGE
+    if source == "signal":
+        p = slot.signal_tracking
+        p.initial_frequency, p.min_frequency, p.max_frequency = start, lo, hi
+        p.n_harmonics, p.channels = 3, 3
+        slot.signal_tracking = p
+    else:
+        p = slot.rotor_speed_tracking
+        p.ratio, p.min_frequency, p.max_frequency = ROTOR_LOCKED_RATIO, lo, hi
+        slot.rotor_speed_tracking = p
+    s.position_dob = slot
+    return s
+
+
+def tracking_cases() -> dict:
+    """The disturbances of the study, each a scenario on the hover preset with eq 8.1's ten
+    harmonics on the position channels only (no eq 8.2), and its true starting w0:
+    'stationary' (15 rad/s), 'ramp' (Scenario.hover_drifting: 12 -> 20 rad/s over 20 s),
+    'steps' (12 rad/s, 18 from t = 10 s) and 'rotor_locked' (Scenario.hover_rotor_locked:
+    0.05 x the mean rotor speed, about 15 rad/s)."""
+    stationary = _core.Scenario.hover()
+    stationary.periodic = _core.PeriodicDisturbance.thesis_position()
+    steps = _core.Scenario.hover_drifting()
+    series = steps.periodic.series[0]
+    series.schedule = _core.FundamentalSchedule.steps([10.0], [18.0])
+    steps.periodic = _core.PeriodicDisturbance([series], gains=steps.periodic.gains,
+                                               offset=steps.periodic.offset)
+    return {"stationary": (stationary, 15.0), "ramp": (_core.Scenario.hover_drifting(), 12.0),
+            "steps": (steps, 12.0), "rotor_locked": (_core.Scenario.hover_rotor_locked(), 15.0)}
+
+
+def tracking_table(seeds: Iterable[int] = DEFAULT_SEEDS, kinds: Iterable[str] = ("notch", "thesis"),
+                   mistuning: Iterable[float] = (0.8, 0.9, 1.1, 1.2), duration: float | None = None,
+                   workers: int | None = None):
+    """RMS and max e_X [m] (mean over ``seeds``, window from 5 s) of fixed and tracking
+    position DOBs against the classical DOB and the oracle on :func:`tracking_cases`:
+
+    - every case: classical, oracle, each kind fixed at the starting w0, each kind with
+      signal tracking from it (rotor_locked: also rotor-speed tracking);
+    - stationary only: each kind fixed at ``f`` x 15 rad/s for f in ``mistuning`` (a wrong
+      guess of the frequency), and tracking that starts from the same wrong guess.
+
+    Returns a pandas DataFrame: case, design, rms_x, rms_x_std, max_x, diverged.
+    """
+    import pandas as pd
+
+    seeds, kinds = list(seeds), list(kinds)
+    jobs, keys = [], []
+
+    def add(case, design, scenario):
+        if duration is not None:
+            scenario = copy.deepcopy(scenario)
+            scenario.duration = duration
+        for seed in seeds:
+            keys.append((case, design))
+            jobs.append(with_seed(scenario, seed))
+
+    for case, (base, w0) in tracking_cases().items():
+        add(case, "classical", configure(base, "classical"))
+        add(case, "oracle", configure(base, "oracle"))
+        for kind in kinds:
+            add(case, f"{kind} fixed at {w0:g}", _position_q(base, kind, w0))
+            add(case, f"{kind} tracking (signal)", tracked(base, kind, w0, "signal"))
+            if case == "rotor_locked":
+                add(case, f"{kind} tracking (rotor speed)", tracked(base, kind, w0, "rotor_speed"))
+        if case == "stationary":
+            for f in mistuning:
+                for kind in kinds:
+                    add(case, f"{kind} fixed at {f:g} w0", _position_q(base, kind, f * w0))
+                    add(case, f"{kind} tracking from {f:g} w0", tracked(base, kind, f * w0, "signal"))
+    results = run_many(jobs, workers)
+    rows = {}
+    for key, r in zip(keys, results):
+        rows.setdefault(key, []).append(r)
+    out = []
+    for (case, design), runs in rows.items():
+        ok = [r for r in runs if r["status"] == "ok"]
+        rms = np.array([r["rms"]["x"] for r in ok])
+        out.append({"case": case, "design": design,
+                    "rms_x": float(rms.mean()) if ok else math.nan,
+                    "rms_x_std": float(rms.std()) if ok else math.nan,
+                    "max_x": float(np.mean([r["max"]["x"] for r in ok])) if ok else math.nan,
+                    "diverged": len(runs) - len(ok)})
+    return pd.DataFrame(out)

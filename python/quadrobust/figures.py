@@ -65,7 +65,8 @@ __all__ = ["plot_position", "plot_position_error", "plot_error_distribution",
            "variant_label", "minmax_decimate", "minmax_envelope", "ENVELOPE_BINS",
            "ZOOM_SECONDS", "FIGURE_NAMES", "injected_disturbance", "plot_injected_disturbance",
            "save_injected", "INJECTED_FIGURE_NAMES", "covariance_ellipse", "CHI2_2DOF_95",
-           "periodic_periods", "save_figure", "plot_rotor_thrust", "event_label"]
+           "periodic_periods", "save_figure", "plot_rotor_thrust", "event_label",
+           "plot_fundamental"]
 
 _AXES = ("X", "Y", "Z")
 _ANGLES = ("roll phi", "pitch theta", "yaw psi")
@@ -933,6 +934,38 @@ def plot_rotor_thrust(runs, labels: Sequence[str] | None = None, *, window=None,
     return fig
 
 
+def plot_fundamental(runs, labels: Sequence[str] | None = None, *, window=None, fig=None,
+                     ax=None, window_start=None):
+    """The periodic disturbance's true fundamental w0 [rad/s] (``log.fundamental_true``,
+    black) and each tracking run's estimate (``log.fundamental_estimate``; dotted where it
+    was not trusted and the classical DOB's estimate flew, status bit 8 clear) against
+    time [s]. Runs without tracking show the truth only."""
+    runs, labels = _runs(runs, labels)
+    if ax is None:
+        fig = _new_figure(fig, _FIGSIZE["fundamental"])
+        ax = fig.add_subplot(1, 1, 1)
+    fig = ax.figure
+    t, m = _window(runs[0], window)
+    _trace(ax, t, np.asarray(runs[0].fundamental_true)[m], label="true w0", **_REFERENCE)
+    for i, (r, lab) in enumerate(zip(runs, labels)):
+        t, m = _window(r, window)
+        est = np.asarray(r.fundamental_estimate)[m]
+        if not np.isfinite(est).any():
+            continue
+        locked = (np.asarray(r.status)[m] & 8) != 0
+        trusted = np.where(locked, est, np.nan)
+        _trace(ax, t, trusted, color=f"C{i}", lw=1.2, label=f"{lab}: estimate (fed forward)")
+        ax.plot(t, np.where(locked, np.nan, est), color=f"C{i}", lw=0.8, ls=":",
+                label=f"{lab}: estimate (not trusted)")
+    marks = _time_marks([ax], runs, window, window_start)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("fundamental w0 [rad/s]")
+    ax.set_title("periodic disturbance: true fundamental and its estimate")
+    handles, names = ax.get_legend_handles_labels()
+    ax.legend(handles + marks, names + [h.get_label() for h in marks], fontsize=8, loc="best")
+    return fig
+
+
 # ---- the injected disturbance (thesis Figs 8.1, 8.2, 8.22, 8.23, 8.38, 8.39) ---------------
 
 def _scenario_of(source):
@@ -1274,7 +1307,8 @@ _FIGSIZE = {"position": (8.0, 7.5), "position_error": (8.0, 7.5),
             "error_distribution": (9.0, 7.5), "trajectory_3d": (7.0, 6.5),
             "attitude": (8.0, 7.5), "disturbance": (15.0, 8.5), "controls": (11.0, 9.0),
             "hover_scatter": (7.0, 7.5), "injected_position": (11.0, 7.5),
-            "injected_attitude": (11.0, 7.5), "rotor_thrust": (8.0, 8.5)}
+            "injected_attitude": (11.0, 7.5), "rotor_thrust": (8.0, 8.5),
+            "fundamental": (8.0, 4.5)}
 
 # save_all's margins [in] where the defaults of _fixed_layout do not fit
 _MARGINS = {"error_distribution": {"hgap": 0.75, "wgap": 0.95, "top": 0.55},

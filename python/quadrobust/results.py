@@ -57,6 +57,10 @@ _SERIES = {  # log field -> column names (with units) of to_dataframe()
 FORMAT = "quadrobust-run-3"
 _OLD_FORMATS = ("quadrobust-run-1", "quadrobust-run-2")
 _META_KEYS = ("format", "quadrobust", "scenario", "log", "arrays", "sha256")
+#: Series added to format 3 after its first files were written (issue 14's frequency
+#: tracking): a format-3 file without them loads with NaN rows, what a run without a
+#: periodic series or tracking logs.
+_LATER_ARRAYS = ("fundamental_estimate", "fundamental_true")
 _MAX_META_BYTES = 16 * 2**20  # the meta is a scenario and a few scalars: kilobytes
 _MAX_NPY_HEADER = 10_000       # numpy's own default limit for .npy headers
 
@@ -125,6 +129,8 @@ class RunResult:
             values = np.asarray(getattr(self.log, field))
             for i, name in enumerate(names):
                 data[name] = values[:, i]
+        data["fundamental_estimate_rad_s"] = np.asarray(self.log.fundamental_estimate)
+        data["fundamental_true_rad_s"] = np.asarray(self.log.fundamental_true)
         data["allocation_iterations"] = np.asarray(self.log.allocation_iterations)
         data["status"] = np.asarray(self.log.status)
         return pd.DataFrame(data)
@@ -354,7 +360,7 @@ def _check_against_format(meta: dict, scenario: _core.Scenario, max_megabytes: f
         if name in arrays and name in fields:
             raise _Refused(f"meta names {name!r} both as an array and as a scalar")
     for name, example in expected.items():
-        if name not in arrays and name not in fields:
+        if name not in arrays and name not in fields and name not in _LATER_ARRAYS:
             raise _Refused(f"meta lacks the log entry {name!r}")
     rows = None
     for name, spec in arrays.items():
@@ -519,6 +525,8 @@ def _read_run_file(handle, max_megabytes: float | None):
     for name, example in log_format.items():
         if name in arrays:
             state[name] = arrays[name]
+        elif name in _LATER_ARRAYS:  # a file saved before these series existed
+            state[name] = np.full(arrays["time"].shape, np.nan, dtype=example.dtype)
         else:
             value = meta["log"][name]
             state[name] = float(value) if isinstance(example, float) else value

@@ -17,7 +17,8 @@ SERIES = ["time", "position", "reference_position", "velocity", "reference_veloc
           "euler_reference", "body_rates", "controls", "rotor_speeds", "rotor_thrust", "disturbance",
           "disturbance_estimate", "euler_accelerations", "euler_estimate", "euler_rate_estimate",
           "euler_acceleration_estimate", "gyro_bias_estimate", "attitude_covariance",
-          "rate_covariance", "attitude_command", "allocation_iterations", "status"]
+          "rate_covariance", "attitude_command", "fundamental_estimate", "fundamental_true",
+          "allocation_iterations", "status"]
 
 
 def assert_identical(a, b):
@@ -230,3 +231,41 @@ def test_ctrl_c_stops_run_between_steps_and_keeps_the_log():
 def test_simulate_is_closed_loop_run():
     """Exported at the package level too."""
     assert qr.ClosedLoop is _core.ClosedLoop
+
+
+def test_an_undone_step_also_restores_the_frequency_tracking():
+    # position_dob tracking 'signal': the parallel classical DOB, the estimator and the
+    # retuned Q advance before mu is formed, so an undone step must restore them too
+    scenario = _core.Scenario.hover_drifting()
+    scenario.duration = 3.0
+    q = scenario.position_dob.q
+    q.kind, q.n_bandpass, q.bandwidth, q.fundamental, q.lower_corner_floor = "notch", 5, 20.0, 12.0, 0.0
+    scenario.position_dob.q = q
+    st = scenario.position_dob.signal_tracking
+    st.n_harmonics, st.min_frequency, st.max_frequency, st.initial_frequency = 3, 11.0, 22.0, 12.0
+    scenario.position_dob.signal_tracking = st
+    scenario.position_dob.tracking = "signal"
+    loop = _core.ClosedLoop(scenario)
+    controller = _python_pid(scenario.position_control, scenario.dt)
+    loop.step(1500, position_controller=controller)
+    assert loop.tracking_locked  # the undone step is one with a trusted, retuning tracker
+    calls = 0
+
+    def failing(t, estimate, reference):
+        nonlocal calls
+        calls += 1
+        if calls == 4:
+            raise ZeroDivisionError("controller bug")
+        return controller(t, estimate, reference)
+
+    retunes = loop.position_dob_retunes
+    with pytest.raises(ZeroDivisionError):
+        loop.step(10, position_controller=failing)
+    assert loop.steps == 1503
+    loop.step(scenario.steps(), position_controller=controller)
+    reference = _core.simulate(scenario)
+    log = loop.log()
+    np.testing.assert_allclose(log.position, reference.position, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(log.fundamental_estimate, reference.fundamental_estimate, rtol=0, atol=1e-9)
+    assert np.array_equal(log.status & 8, reference.status & 8)
+    assert loop.position_dob_retunes >= retunes

@@ -219,7 +219,7 @@ CORPUS = {
         _edit_meta(lambda m: (m["log"].update(steps=10**8), m["scenario"]["scenario"].update(duration=1e5),
                               m["scenario"]["scenario"].update(max_log_megabytes=1e5),
                               [a.update(shape=[10**8] + a["shape"][1:]) for a in m["arrays"].values()])),
-        r"the arrays need 5.*MiB, more than max_megabytes \(4096 MiB"),
+        r"the arrays need [0-9.]+ MiB, more than max_megabytes \(4096 MiB"),
     "rows disagree": (_edit_meta(lambda m: m["arrays"]["time"].update(shape=[2999])), "rows"),
     "dtype in the meta": (_edit_meta(lambda m: m["arrays"]["status"].update(dtype="<i8")),
                           r"arrays\.status\.dtype \('<i8'\) must be '<i4'"),

@@ -126,10 +126,33 @@ def test_a_scenario_with_every_field_changed_round_trips():
     written = dict(_leaves(s.to_dict()))
     assert written.keys() == default.keys()
     unchanged = [k for k in default if written[k] == default[k]]
-    assert unchanged == []  # a new field must be added to _everything_changed
+    # a new field must be added to _everything_changed; the only exception is the tracking
+    # mode, which needs an observer slot with a thesis/notch Q (this dict flies an oracle and
+    # user-defined Qs): test_tracking_settings_round_trip changes it
+    assert unchanged == ["position_dob.tracking", "attitude_dob.tracking"]
     assert s.to_dict() == json.loads(json.dumps(d))  # from_dict set every field it was given
     assert qr.Scenario.from_json(s.to_json()) == s
     assert qr.Scenario.from_json(s.to_json(indent=None)) == s
+
+
+@pytest.mark.parametrize("mode", ["signal", "rotor_speed"])
+def test_tracking_settings_round_trip(mode):
+    d = qr.Scenario.hover_drifting().to_dict()
+    q = d["position_dob"]["q"]
+    q.update(kind="notch", n_bandpass=5, bandwidth=20.0, fundamental=12.0)
+    d["position_dob"]["tracking"] = mode
+    d["position_dob"]["retune_threshold"] = 0.07
+    d["position_dob"]["signal_tracking"].update(min_frequency=11.0, max_frequency=22.0,
+                                                initial_frequency=12.5, n_harmonics=3)
+    d["position_dob"]["rotor_speed_tracking"].update(ratio=0.05, min_frequency=11.0,
+                                                     max_frequency=22.0, time_constant=0.02)
+    s = qr.Scenario.from_dict(d)
+    assert s.position_dob.tracking.name == mode
+    assert s.to_dict() == json.loads(json.dumps(d))
+    again = qr.Scenario.from_json(s.to_json())
+    assert again == s and again.position_dob.tracking == s.position_dob.tracking
+    assert again.position_dob.signal_tracking.n_harmonics == 3
+    assert again.position_dob.rotor_speed_tracking.ratio == 0.05
 
 
 def test_to_dict_is_plain_json_data_in_field_order():

@@ -14,6 +14,12 @@ Eigen::Vector3d AccelerationDob::update(const Eigen::Vector3d& measured_accelera
   return estimate_;
 }
 
+void AccelerationDob::retune(double fundamental) {
+  // The three filters share one design: if the first accepts w0 the others do too (and a
+  // throw from the first leaves all three as they were).
+  for (QFilter& filter : filters_) filter.retune(fundamental);
+}
+
 void AccelerationDob::reset(const Eigen::Vector3d& estimate) {
   for (int i = 0; i < 3; ++i) filters_[static_cast<std::size_t>(i)].reset(estimate(i));
   estimate_ = estimate;

@@ -45,12 +45,21 @@ struct ClosedLoop::PreControlState {
   std::optional<PassThroughEstimator> pass_through;
   std::optional<CascadeEstimator> cascade;
   std::optional<AccelerationDob> position_dob;
+  std::optional<AccelerationDob> classical_position_dob;
+  std::optional<SignalFrequencyEstimator> signal_tracker;
+  std::optional<RotorSpeedFrequencyEstimator> rotor_tracker;
+  double tuned_fundamental, fundamental_estimate;
+  bool tracking_trusted;
+  long retunes;
   PlantInput input;
 
   explicit PreControlState(const ClosedLoop& loop)
       : wind(loop.wind_), imu(loop.imu_), position_sensor(loop.position_sensor_),
         pass_through(loop.pass_through_), cascade(loop.cascade_), position_dob(loop.position_dob_),
-        input(loop.input_) {}
+        classical_position_dob(loop.classical_position_dob_), signal_tracker(loop.signal_tracker_),
+        rotor_tracker(loop.rotor_tracker_), tuned_fundamental(loop.tuned_fundamental_),
+        fundamental_estimate(loop.fundamental_estimate_), tracking_trusted(loop.tracking_trusted_),
+        retunes(loop.retunes_), input(loop.input_) {}
   void restore(ClosedLoop& loop) {
     loop.wind_ = std::move(wind);
     loop.imu_ = std::move(imu);
@@ -58,6 +67,13 @@ struct ClosedLoop::PreControlState {
     loop.pass_through_ = std::move(pass_through);
     loop.cascade_ = std::move(cascade);
     loop.position_dob_ = std::move(position_dob);
+    loop.classical_position_dob_ = std::move(classical_position_dob);
+    loop.signal_tracker_ = std::move(signal_tracker);
+    loop.rotor_tracker_ = std::move(rotor_tracker);
+    loop.tuned_fundamental_ = tuned_fundamental;
+    loop.fundamental_estimate_ = fundamental_estimate;
+    loop.tracking_trusted_ = tracking_trusted;
+    loop.retunes_ = retunes;
     loop.input_ = std::move(input);
   }
 };
@@ -138,6 +154,23 @@ ClosedLoop::ClosedLoop(const Scenario& scenario, const InterruptPoll& interrupt)
     sliding_mode_.emplace(sc.attitude_control, dt_);
   }
   if (sc.position_dob.mode == DobMode::observer) position_dob_.emplace(sc.position_dob.q, dt_);
+  fundamental_estimate_ = std::numeric_limits<double>::quiet_NaN();
+  tuned_fundamental_ = sc.position_dob.q.fundamental;
+  tracking_ = position_dob_ ? sc.position_dob.tracking : TrackingMode::none;
+  if (tracking_ != TrackingMode::none) {
+    // The fallback: the classical DOB g/(s+g) at the slot's cut-off.
+    QFilterParams classical;
+    classical.kind = QFilterKind::binomial;
+    classical.order = 1;
+    classical.cutoff = sc.position_dob.q.cutoff;
+    classical_position_dob_.emplace(classical, dt_);
+    retune_threshold_ = sc.position_dob.retune_threshold;
+    if (tracking_ == TrackingMode::signal) {
+      signal_tracker_.emplace(sc.position_dob.signal_tracking, dt_);
+    } else {
+      rotor_tracker_.emplace(sc.position_dob.rotor_speed_tracking, dt_);
+    }
+  }
   if (sc.attitude_dob.mode == DobMode::observer) {
     attitude_dob_.emplace(sc.attitude_dob.q, nominal_inertia_, dt_);
   }
@@ -248,7 +281,8 @@ bool ClosedLoop::step_once(MuSource& source) {
   if (position_dob_) {
     Eigen::Vector3d applied_mu = est.thrust_axis * applied_specific_thrust_;
     applied_mu.z() -= gravity_;
-    estimate.head<3>() = position_dob_->update(est.acceleration, applied_mu);
+    estimate.head<3>() = tracking_ == TrackingMode::none ? position_dob_->update(est.acceleration, applied_mu)
+                                                         : tracked_position_estimate(est.acceleration, applied_mu);
   } else if (sc.position_dob.mode == DobMode::oracle) {
     estimate.head<3>() = true_disturbance.head<3>();
   }
@@ -316,6 +350,11 @@ bool ClosedLoop::step_once(MuSource& source) {
   applied_specific_thrust_ = applied_controls_(0) / nominal_mass_;
   input_.rotor_speed_command = mix.rotor_speeds;
 
+  if (periodic_rotor_locked_) {
+    // w0 = ratio x the mean true rotor speed at t_k, held over the step's stages (step
+    // 10); set here so that the log's fundamental_true is the w0 of this step
+    periodic_.set_rotor_speed(x_.rotor_speeds().mean());
+  }
   // the run's metrics on every step; the log's row only on the steps it keeps
   metrics_.add(t, x_.position(), ref.position, x_.euler(), att_ref.angle);
   if (k == next_logged_step_) {
@@ -352,10 +391,14 @@ bool ClosedLoop::step_once(MuSource& source) {
       log.rate_covariance.row(k_log).setConstant(nan);
     }
     log.attitude_command.row(k_log) = command.transpose();
+    log.fundamental_estimate(k_log) = fundamental_estimate_;
+    log.fundamental_true(k_log) =
+        periodic_constant_ ? std::numeric_limits<double>::quiet_NaN() : periodic_.fundamental(0);
     log.allocation_iterations(k_log) = allocation_iterations;
     log.status(k_log) = (position_saturated ? kStatusPositionSaturated : 0) |
                         (mix.saturated() ? kStatusRotorClipped : 0) |
-                        (allocation_fell_back ? kStatusAllocationFallback : 0);
+                        (allocation_fell_back ? kStatusAllocationFallback : 0) |
+                        (tracking_trusted_ ? kStatusTrackingLocked : 0);
   }
   if (allocation_fell_back) ++log_.allocation_fallbacks;
   log_.steps = k + 1;
@@ -370,10 +413,6 @@ bool ClosedLoop::step_once(MuSource& source) {
   // the trigonometry of x is true_trig's.
   const double t_next = t + dt_;
   const int substeps = sc.substeps;
-  if (periodic_rotor_locked_) {
-    // w0 = ratio x the mean true rotor speed at t_k, held over the step's stages
-    periodic_.set_rotor_speed(x_.rotor_speeds().mean());
-  }
   if (!periodic_constant_) {
     stage_disturbance_[0] = periodic_now;
     for (int j = 1; j <= 2 * substeps; ++j) {
@@ -420,6 +459,29 @@ bool ClosedLoop::step_once(MuSource& source) {
     return false;
   }
   return true;
+}
+
+Eigen::Vector3d ClosedLoop::tracked_position_estimate(const Eigen::Vector3d& measured_acceleration,
+                                                      const Eigen::Vector3d& applied_mu) {
+  const Eigen::Vector3d classical = classical_position_dob_->update(measured_acceleration, applied_mu);
+  if (tracking_ == TrackingMode::signal) {
+    fundamental_estimate_ = signal_tracker_->update(classical);
+    tracking_trusted_ = signal_tracker_->locked();
+  } else {
+    // The true rotor speeds at t_k: the telemetry stand-in (file comment).
+    fundamental_estimate_ = rotor_tracker_->update(x_.rotor_speeds());
+    tracking_trusted_ = rotor_tracker_->in_range();
+  }
+  // Only trusted estimates move the Q, and only when they moved by more than the
+  // threshold: a retune costs microseconds, a whole step about one (bench_tracking: on
+  // the 12 -> 20 rad/s ramp 0.05 rad/s leaves ~550 retunes in 20 000 steps).
+  if (tracking_trusted_ && std::abs(fundamental_estimate_ - tuned_fundamental_) > retune_threshold_) {
+    position_dob_->retune(fundamental_estimate_);
+    tuned_fundamental_ = fundamental_estimate_;
+    ++retunes_;
+  }
+  const Eigen::Vector3d tracked = position_dob_->update(measured_acceleration, applied_mu);
+  return tracking_trusted_ ? tracked : classical;
 }
 
 namespace {

@@ -22,13 +22,82 @@ void require_same(const char* field, double value, const char* source, double ex
   }
 }
 
-void validate_dob(const char* field, const DobSettings& dob, double dt) {
-  if (dob.mode != DobMode::observer) return;
-  try {
-    QFilter(dob.q, dt);  // the filter's own checks, including the ones that need dt
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string(kOwner) + "." + field + ": " + e.what());
+const char* tracking_name(TrackingMode mode) {
+  switch (mode) {
+    case TrackingMode::none: return "none";
+    case TrackingMode::signal: return "signal";
+    case TrackingMode::rotor_speed: return "rotor_speed";
   }
+  return "?";
+}
+
+/// The tracking rules of a DOB slot (DobSettings.tracking): the loop's retune can never
+/// meet a frequency the Q refuses, because both ends of the estimator's limits are
+/// checked here (every rule of a thesis or notch Q on w0 is a lower bound, sigma < w0 or
+/// i w0 - sigma > 0, or an upper one, N w0 + sigma below Nyquist).
+void validate_tracking(const std::string& slot, const DobSettings& dob, double dt, bool tracking_supported) {
+  if (dob.tracking == TrackingMode::none) return;
+  const std::string prefix = std::string(kOwner) + "." + slot;
+  const std::string name = tracking_name(dob.tracking);
+  if (!tracking_supported) {
+    throw std::invalid_argument(prefix + ".tracking ('" + name +
+                                "') must be 'none': frequency tracking is implemented for the position DOB only");
+  }
+  if (dob.mode != DobMode::observer) {
+    throw std::invalid_argument(prefix + ".tracking ('" + name + "') needs " + slot +
+                                ".mode 'observer' (tracking retunes the observer's Q filter)");
+  }
+  if (dob.q.kind != QFilterKind::thesis && dob.q.kind != QFilterKind::notch) {
+    throw std::invalid_argument(prefix + ".tracking ('" + name + "') needs " + slot + ".q.kind 'thesis' or " +
+                                "'notch' (the kinds QFilter.retune moves); it is '" +
+                                std::string(to_string(dob.q.kind)) + "'");
+  }
+  if (dob.q.n_bandpass < 1) {
+    throw std::invalid_argument(prefix + ".tracking ('" + name + "') needs " + slot +
+                                ".q.n_bandpass >= 1 (with 0 there is no band to move); it is " +
+                                std::to_string(dob.q.n_bandpass));
+  }
+  if (!std::isfinite(dob.retune_threshold) || dob.retune_threshold < 0.0) {
+    throw_invalid_field(kOwner, slot + ".retune_threshold", dob.retune_threshold, "be finite and >= 0 [rad/s]");
+  }
+  const bool signal = dob.tracking == TrackingMode::signal;
+  const std::string est_field = slot + (signal ? ".signal_tracking" : ".rotor_speed_tracking");
+  double low = 0.0, high = 0.0;
+  try {
+    if (signal) {
+      dob.signal_tracking.validate_sampling(dt);
+      low = dob.signal_tracking.min_frequency;
+      high = dob.signal_tracking.max_frequency;
+    } else {
+      dob.rotor_speed_tracking.validate_sampling(dt);
+      low = dob.rotor_speed_tracking.min_frequency;
+      high = dob.rotor_speed_tracking.max_frequency;
+    }
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string(kOwner) + "." + est_field + ": " + e.what());
+  }
+  for (const double w0 : {low, high}) {
+    QFilterParams at = dob.q;
+    at.fundamental = w0;
+    try {
+      at.validate_sampling(dt);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string(kOwner) + "." + est_field + "." +
+                                  (w0 == low ? "min_frequency" : "max_frequency") + " (" + format_value(w0) +
+                                  " rad/s) is a fundamental " + slot + ".q cannot be retuned to: " + e.what());
+    }
+  }
+}
+
+void validate_dob(const char* field, const DobSettings& dob, double dt, bool tracking_supported) {
+  if (dob.mode == DobMode::observer) {
+    try {
+      QFilter(dob.q, dt);  // the filter's own checks, including the ones that need dt
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string(kOwner) + "." + field + ": " + e.what());
+    }
+  }
+  validate_tracking(field, dob, dt, tracking_supported);
 }
 
 /// Runs a component's rule, prefixing its message with the scenario field it belongs to.
@@ -186,8 +255,8 @@ void Scenario::validate() const {
   } else {
     nested_rule("attitude_control", [&] { attitude_control.validate_sampling(dt); });
   }
-  validate_dob("position_dob", position_dob, dt);
-  validate_dob("attitude_dob", attitude_dob, dt);
+  validate_dob("position_dob", position_dob, dt, true);
+  validate_dob("attitude_dob", attitude_dob, dt, false);
   validate_flown_yaw(reference, "Scenario.reference");
   validate_events();
   if (attitude_controller != AttitudeControllerKind::nested && reference_filter.pass_through) {

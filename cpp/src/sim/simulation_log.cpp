@@ -40,6 +40,8 @@ void for_each_series(SimulationLog& log, F&& f) {
   f(log.attitude_covariance);
   f(log.rate_covariance);
   f(log.attitude_command);
+  f(log.fundamental_estimate);
+  f(log.fundamental_true);
   f(log.allocation_iterations);
   f(log.status);
 }

@@ -38,6 +38,8 @@ void for_each_series(const SimulationLog& a, const SimulationLog& b, F&& f) {
   f("attitude_covariance", a.attitude_covariance, b.attitude_covariance);
   f("rate_covariance", a.rate_covariance, b.rate_covariance);
   f("attitude_command", a.attitude_command, b.attitude_command);
+  f("fundamental_estimate", a.fundamental_estimate, b.fundamental_estimate);
+  f("fundamental_true", a.fundamental_true, b.fundamental_true);
   f("allocation_iterations", a.allocation_iterations, b.allocation_iterations);
   f("status", a.status, b.status);
 }

@@ -33,6 +33,12 @@ class AccelerationDob {
   Eigen::Vector3d update(const Eigen::Vector3d& measured_acceleration,
                          const Eigen::Vector3d& applied_virtual_control);
 
+  /// Moves the three axis filters to the fundamental w0 [rad/s] (QFilter::retune: thesis
+  /// and notch kinds, output continuous, no allocation). Throws std::invalid_argument,
+  /// leaving every filter unchanged, when w0 is not valid for the design (all three
+  /// share one design, so the first axis's check speaks for all).
+  void retune(double fundamental);
+
   /// Restarts the filters in steady state with the given estimate.
   void reset(const Eigen::Vector3d& estimate = Eigen::Vector3d::Zero());
 

@@ -37,11 +37,42 @@
 // changes applied by the loop itself at the top of the step it is due in; a step without
 // a due event pays one comparison for them (two more for a sensor dropout's window and
 // one for an active discrete gust).
+//
+// Frequency tracking (issue 14; Scenario.position_dob.tracking, position DOB only). With
+// tracking 'signal' or 'rotor_speed' the loop runs, at step 5, beside the position DOB
+// (the "tracked" DOB, a thesis or notch Q):
+//   - a classical AccelerationDob, Q = g/(s+g) with the slot's q.cutoff (binomial, order 1),
+//     on the same input: the fallback, and in 'signal' mode the estimator's input;
+//   - a frequency estimator: 'signal' a SignalFrequencyEstimator on the classical DOB's
+//     three-axis estimate (not on the tracked DOB's own estimate: a Q tuned to the wrong
+//     frequency shapes its estimate around that frequency, a circle that did not lock on
+//     the thesis bank, helper H14c's measurement); 'rotor_speed' a
+//     RotorSpeedFrequencyEstimator on the TRUE rotor speeds at t_k, standing for ESC
+//     telemetry or an RPM sensor (what a rotor-locked disturbance really follows; the
+//     commanded speeds would lead it by the motor lag), noise-free.
+// Each step: classical = classical DOB update; w = estimator update; trusted = the
+// signal estimator's locked() (lock detector, not resting on a limit) or the rotor
+// estimator's in_range(); if trusted and |w - w_tuned| > position_dob.retune_threshold
+// the tracked DOB's three filters are retuned to w (QFilter::retune: in place, output
+// continuous, no allocation); then the tracked DOB updates (at its new tuning) and
+// the loop feeds forward the tracked estimate if trusted, the classical one otherwise.
+// While not trusted the tracked filters keep running at the last trusted frequency
+// (q.fundamental before the first lock): they see the same input all along, so their
+// state is warm when trust returns. The switch between the two estimates is a step in
+// the feed-forward of the periodic part the tracked Q captures; the lock detector's
+// hysteresis keeps it from chattering.
+// Guard rails: the estimator's own limits ([min_frequency, max_frequency]; the signal
+// estimate never leaves them, the rotor one is saturated to them and reported out of
+// range), which Scenario::validate checks are fundamentals the Q accepts at both ends
+// (so a retune never throws); the lock detector with warm-up and hysteresis; the retune
+// threshold (a notch N = 5 retune costs ~2-3 us against ~1 us for a whole step).
+// Logged: fundamental_estimate, fundamental_true, status bit kStatusTrackingLocked.
 
 #include <atomic>
 #include <chrono>
 #include <climits>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -54,6 +85,8 @@
 #include "quadrobust/estimation/cascade_estimator.hpp"
 #include "quadrobust/model/quadrotor.hpp"
 #include "quadrobust/observers/acceleration_dob.hpp"
+#include "quadrobust/observers/frequency_estimator_rotor_speed.hpp"
+#include "quadrobust/observers/frequency_estimator_signal.hpp"
 #include "quadrobust/observers/velocity_dob.hpp"
 #include "quadrobust/sim/metrics_accumulator.hpp"
 #include "quadrobust/sim/scenario.hpp"
@@ -171,6 +204,19 @@ class ClosedLoop {
   /// The true fundamental w0 [rad/s] of the periodic disturbance's series `series` (in
   /// Scenario.periodic.series order) at time(): what a frequency estimator tracks.
   double periodic_fundamental(int series) const;
+  /// Position DOB frequency tracking (file comment): the estimate [rad/s] of the last
+  /// step (NaN without tracking), whether it was trusted, the fundamental the tracked Q is
+  /// tuned to now [rad/s] (q.fundamental without tracking) and the retunes so far.
+  double fundamental_estimate() const { return fundamental_estimate_; }
+  bool tracking_locked() const { return tracking_trusted_; }
+  double tuned_fundamental() const { return tuned_fundamental_; }
+  long position_dob_retunes() const { return retunes_; }
+  /// The fundamental the position DOB's filters are designed at now [rad/s] (their
+  /// QFilterParams; NaN without a position observer).
+  double position_dob_filter_fundamental() const {
+    return position_dob_ ? position_dob_->filter(0).params().fundamental
+                         : std::numeric_limits<double>::quiet_NaN();
+  }
   /// Scheduled events (Scenario.events) applied so far.
   long events_applied() const { return static_cast<long>(next_event_); }
 
@@ -192,6 +238,9 @@ class ClosedLoop {
   void finish_bookkeeping();
   /// Applies the scheduled events due at step k_ (the top of the step), in their order.
   void apply_due_events();
+  /// Step 5 with tracking (file comment): the fed-forward position D_hat [m/s^2].
+  Eigen::Vector3d tracked_position_estimate(const Eigen::Vector3d& measured_acceleration,
+                                            const Eigen::Vector3d& applied_mu);
   /// set_parameter_error without the caller check (also what a mass_change event runs).
   void apply_parameter_error(const ParameterError& parameter_error);
 
@@ -229,6 +278,16 @@ class ClosedLoop {
   std::optional<NestedAttitudeController> nested_;
   std::optional<AccelerationDob> position_dob_;
   std::optional<VelocityDob> attitude_dob_;
+  // Frequency tracking of the position DOB (file comment).
+  TrackingMode tracking_ = TrackingMode::none;
+  std::optional<AccelerationDob> classical_position_dob_;  ///< fallback; the signal estimator's input
+  std::optional<SignalFrequencyEstimator> signal_tracker_;
+  std::optional<RotorSpeedFrequencyEstimator> rotor_tracker_;
+  double retune_threshold_ = 0.0;    ///< [rad/s]
+  double tuned_fundamental_ = 0.0;   ///< [rad/s] w0 the position DOB's Q is tuned to
+  double fundamental_estimate_;      ///< [rad/s] last estimate (NaN without tracking)
+  bool tracking_trusted_ = false;
+  long retunes_ = 0;
   PeriodicSampler periodic_;
   bool periodic_constant_;  ///< without harmonic series D(t) is its constant offset: no grid
   bool periodic_rotor_locked_;  ///< a series' fundamental follows the true rotor speeds

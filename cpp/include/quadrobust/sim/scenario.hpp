@@ -29,6 +29,8 @@
 #include "quadrobust/estimation/pass_through_estimator.hpp"
 #include "quadrobust/filters/q_filter.hpp"
 #include "quadrobust/model/quadrotor_params.hpp"
+#include "quadrobust/observers/frequency_estimator_rotor_speed.hpp"
+#include "quadrobust/observers/frequency_estimator_signal.hpp"
 #include "quadrobust/sensors/imu.hpp"
 #include "quadrobust/sensors/position_sensor.hpp"
 #include "quadrobust/sim/reference_trajectory.hpp"
@@ -61,9 +63,29 @@ enum class AttitudeControllerKind {
 /// presets and a default-constructed Scenario use.
 AttitudeAllocatorParams analytical_allocation();
 
+/// Whether (and from what) a DOB slot's Q filter follows the periodic disturbance's
+/// fundamental online (issue 14; the loop's side is documented in closed_loop.hpp,
+/// "Frequency tracking").
+enum class TrackingMode {
+  none,         ///< the Q keeps q.fundamental (every run before issue 14)
+  signal,       ///< SignalFrequencyEstimator on a parallel classical DOB's estimate
+  rotor_speed,  ///< RotorSpeedFrequencyEstimator on the true rotor speeds x a known ratio
+};
+
 struct DobSettings {
   DobMode mode = DobMode::observer;
   QFilterParams q{};
+  /// none | signal | rotor_speed. Not none: needs mode 'observer' and q.kind 'thesis' or
+  /// 'notch' (the kinds QFilter::retune moves); position DOB only for now.
+  TrackingMode tracking = TrackingMode::none;
+  /// tracking 'signal': the estimator, fed with a classical DOB's estimate (channels X, Y, Z).
+  /// Its [min_frequency, max_frequency] must be frequencies q can be retuned to.
+  SignalFrequencyEstimatorParams signal_tracking{};
+  /// tracking 'rotor_speed': w0 = ratio x mean rotor speed; its limits as signal_tracking's.
+  RotorSpeedFrequencyEstimatorParams rotor_speed_tracking{};
+  /// [rad/s] >= 0: the Q is retuned only when the estimate moved by more than this from
+  /// the frequency it is tuned to (a retune costs ~1-3 us; 0 = every step it moved).
+  double retune_threshold = 0.05;
 };
 
 struct Scenario {

@@ -22,6 +22,8 @@ enum StepStatus : int {
                                  ///< tilt limit, or with the ch. 5 optimiser a magnitude or rate bound
   kStatusRotorClipped = 2,       ///< the mixer clipped a rotor speed
   kStatusAllocationFallback = 4, ///< the attitude optimiser failed; the bounded analytical solution flew
+  kStatusTrackingLocked = 8,     ///< position DOB frequency tracking trusted its estimate: the tracked
+                                 ///< (retuned) DOB's estimate was fed forward, not the classical fallback's
 };
 
 /// The log's series are views (Eigen::Map) into one block of memory owned by the log,
@@ -57,6 +59,10 @@ struct SimulationLog {
   LogSeries<6> attitude_covariance{nullptr, 0, 6};   ///< (N, 6) EKF P diagonal [rad^2 x3, (rad/s)^2 x3] (NaN without EKF)
   LogSeries<6> rate_covariance{nullptr, 0, 6};  ///< (N, 6) rate KF P diagonal [(rad/s)^2 x3, (rad/s^2)^2 x3] (NaN without)
   LogSeries<4> attitude_command{nullptr, 0, 4};  ///< (N, 4) allocator output [phi_r, theta_r, psi_r rad, U1 N], before the reference filter
+  /// (N) [rad/s] the position DOB's frequency estimate (DobSettings.tracking; NaN without tracking)
+  LogVector fundamental_estimate{nullptr, 0};
+  /// (N) [rad/s] true fundamental of Scenario.periodic's first series at t_k (NaN without a series)
+  LogVector fundamental_true{nullptr, 0};
   LogIntVector allocation_iterations{nullptr, 0};  ///< (N) optimiser iterations (0 for the analytical allocation)
   LogIntVector status{nullptr, 0};                 ///< (N) StepStatus bits
   long steps = 0;                        ///< control steps completed (rows() may be fewer: log_every)

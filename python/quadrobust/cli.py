@@ -268,6 +268,16 @@ def _bench(args: argparse.Namespace) -> dict:
         scenario = experiments.configure_stack(helix_af, allocation=method)
         scenario.allocation.warm_start = "previous"
         cases.append((f"helix_af (ch. 6), {method}, start previous", scenario))
+    # Frequency tracking (issue 14) beside the same design fixed, on the drifting and the
+    # rotor-locked presets: the cost per step of the estimator and the retunes.
+    for case in ("ramp", "rotor_locked"):
+        base, w0 = experiments.tracking_cases()[case]
+        cases.append((f"hover_{case}, notch fixed", experiments.fixed_position_q(base, "notch", w0)))
+        cases.append((f"hover_{case}, notch tracking (signal)",
+                      experiments.tracked(base, "notch", w0, "signal")))
+        if case == "rotor_locked":
+            cases.append((f"hover_{case}, notch tracking (rotor speed)",
+                          experiments.tracked(base, "notch", w0, "rotor_speed")))
     starts = [(m, "previous_or_closed_form") for m in experiments.ALLOCATION_METHODS]
     starts += [(m, "previous") for m in experiments.OPTIMISERS]
     total = len(cases) + len(starts)
@@ -294,7 +304,7 @@ def _progress(message: str) -> None:
 def _print_bench(r: dict) -> None:
     print(f"quadrobust bench (one thread, best of {r['repeat']}):")
     for row in r["simulator"]:
-        print(f"  {row['case']:<40} {row['steps_per_second']:>12,.0f} closed-loop steps/s")
+        print(f"  {row['case']:<50} {row['steps_per_second']:>12,.0f} closed-loop steps/s")
     print("  attitude allocation on helix commands (C++ loop; start: the optimisers' warm start):")
     for row in r["allocation"]:
         start = "-" if row["method"] == "analytical" else row["warm_start"]

@@ -852,7 +852,9 @@ TRACKING_RANGE = (11.0, 22.0)
 ROTOR_LOCKED_RATIO = 0.05
 
 
-def _position_q(scenario: _core.Scenario, kind: str, fundamental: float) -> _core.Scenario:
+def fixed_position_q(scenario: _core.Scenario, kind: str, fundamental: float) -> _core.Scenario:
+    """``scenario`` with its position DOB's Q of ``kind`` (:data:`TRACKING_KINDS`) fixed at
+    w0 = ``fundamental`` [rad/s]; the attitude DOB is kept."""
     s = copy.deepcopy(scenario)
     slot = s.position_dob
     slot.mode = "observer"
@@ -871,7 +873,7 @@ def tracked(scenario: _core.Scenario, kind: str, start: float, source: str = "si
     (the adaptive notch on a classical DOB's estimate, 3 harmonic notches, range
     :data:`TRACKING_RANGE`) or 'rotor_speed' (w0 = :data:`ROTOR_LOCKED_RATIO` x the mean
     rotor speed, the ratio known). The settings are chosen once, here, for every case."""
-    s = _position_q(scenario, kind, start)
+    s = fixed_position_q(scenario, kind, start)
     slot = s.position_dob
     slot.tracking = source
     lo, hi = TRACKING_RANGE
@@ -935,14 +937,14 @@ def tracking_table(seeds: Iterable[int] = DEFAULT_SEEDS, kinds: Iterable[str] = 
         add(case, "classical", configure(base, "classical"))
         add(case, "oracle", configure(base, "oracle"))
         for kind in kinds:
-            add(case, f"{kind} fixed at {w0:g}", _position_q(base, kind, w0))
+            add(case, f"{kind} fixed at {w0:g}", fixed_position_q(base, kind, w0))
             add(case, f"{kind} tracking (signal)", tracked(base, kind, w0, "signal"))
             if case == "rotor_locked":
                 add(case, f"{kind} tracking (rotor speed)", tracked(base, kind, w0, "rotor_speed"))
         if case == "stationary":
             for f in mistuning:
                 for kind in kinds:
-                    add(case, f"{kind} fixed at {f:g} w0", _position_q(base, kind, f * w0))
+                    add(case, f"{kind} fixed at {f:g} w0", fixed_position_q(base, kind, f * w0))
                     add(case, f"{kind} tracking from {f:g} w0", tracked(base, kind, f * w0, "signal"))
     results = run_many(jobs, workers)
     rows = {}

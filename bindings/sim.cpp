@@ -340,7 +340,7 @@ void define_sim(py::module_& m) {
                       "A MIL-F-8785C discrete gust from `time`: amplitude V_m [m/s] (world vector), "
                       "build-up length d_m [m].")
           .def_static("dropout", &ScenarioEvent::dropout, py::arg("time"), py::arg("duration"),
-                      py::arg("sensor") = DropoutSensor::position,
+                      py::arg_v("sensor", DropoutSensor::position, "DropoutSensor.position"),
                       "`sensor` ('position' or 'imu') delivers nothing over [time, time + duration).");
   enum_property(event, "kind", &ScenarioEvent::kind,
                 "'rotor_efficiency', 'mass_change', 'wind_step', 'discrete_gust' or 'sensor_dropout'",

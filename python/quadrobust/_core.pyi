@@ -8,7 +8,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AccelGateMode', 'AccelerationDob', 'AllocationMethod', 'AllocationResult', 'AllocationStart', 'AttitudeAllocator', 'AttitudeAllocatorParams', 'AttitudeControllerKind', 'AttitudeEkf', 'AttitudeEkfParams', 'AttitudeReference', 'CascadeEstimator', 'CascadeEstimatorParams', 'ClosedLoop', 'DivergenceError', 'DobMode', 'DobSettings', 'DrydenParams', 'DrydenTurbulence', 'EstimatorKind', 'HarmonicSeries', 'Imu', 'ImuMeasurement', 'ImuParams', 'Mixer', 'MixerOutput', 'NestedAttitudeController', 'NestedAttitudeOutput', 'NestedAttitudeParams', 'ParameterError', 'PassThroughEstimatorParams', 'PeriodicDisturbance', 'PlantInput', 'PositionControlOutput', 'PositionController', 'PositionControllerParams', 'PositionReference', 'PositionSensor', 'PositionSensorParams', 'QFilter', 'QFilterDesign', 'QFilterParams', 'Quadrotor', 'QuadrotorParams', 'QuadrotorState', 'RateKalmanFilter', 'RateKalmanFilterParams', 'ReferenceAngleFilter', 'ReferenceAngleFilterParams', 'ReferenceKind', 'ReferenceParams', 'RunMetrics', 'Scenario', 'SimulationLog', 'SlidingModeAttitudeController', 'SlidingModeOutput', 'SlidingModeParams', 'StateEstimate', 'VelocityDob', 'WindField', 'WindParams', 'allocation_jacobian', 'allocation_output', 'analytical_allocation', 'attitude_coupling', 'benchmark_allocation', 'body_rate_matrix', 'build_info', 'convex_hull_area', 'design_summary', 'euler_from_gravity', 'euler_rate_matrix', 'heading_from_magnetometer', 'helix_allocation_commands', 'magnetic_dip', 'q_filter_response', 'q_filter_sensitivity', 'replay_flight_log', 'rotation_matrix', 'set_position_bandwidth', 'signed_power', 'signed_power_derivative', 'simulate', 'switching_function', 'wrap_angle']
+__all__: list[str] = ['AccelGateMode', 'AccelerationDob', 'AllocationMethod', 'AllocationResult', 'AllocationStart', 'AttitudeAllocator', 'AttitudeAllocatorParams', 'AttitudeControllerKind', 'AttitudeEkf', 'AttitudeEkfParams', 'AttitudeReference', 'BatchRunResult', 'BiasAugmentedEkf', 'BiasAugmentedEkfParams', 'CascadeEstimator', 'CascadeEstimatorParams', 'ClosedLoop', 'DivergenceError', 'DobMode', 'DobSettings', 'DropoutSensor', 'DrydenParams', 'DrydenTurbulence', 'EstimatorKind', 'EventKind', 'FrequencyLockDetector', 'FrequencyLockDetectorParams', 'FundamentalKind', 'FundamentalSchedule', 'HarmonicSeries', 'Imu', 'ImuMeasurement', 'ImuParams', 'Mixer', 'MixerOutput', 'NestedAttitudeController', 'NestedAttitudeOutput', 'NestedAttitudeParams', 'ParameterError', 'PassThroughEstimatorParams', 'PeriodicDisturbance', 'PeriodicSampler', 'PlantInput', 'PositionControlOutput', 'PositionController', 'PositionControllerParams', 'PositionReference', 'PositionSensor', 'PositionSensorParams', 'QFilter', 'QFilterDesign', 'QFilterParams', 'Quadrotor', 'QuadrotorParams', 'QuadrotorState', 'RateKalmanFilter', 'RateKalmanFilterParams', 'ReferenceAngleFilter', 'ReferenceAngleFilterParams', 'ReferenceKind', 'ReferenceParams', 'RotorSpeedFrequencyEstimator', 'RotorSpeedFrequencyEstimatorParams', 'RunMetrics', 'SampledDisturbance', 'SampledDisturbanceParams', 'Scenario', 'ScenarioEvent', 'SignalFrequencyEstimator', 'SignalFrequencyEstimatorParams', 'SimulationLog', 'SlidingModeAttitudeController', 'SlidingModeOutput', 'SlidingModeParams', 'StateEstimate', 'TrackingMode', 'VelocityDob', 'WindField', 'WindParams', 'allocation_jacobian', 'allocation_output', 'analytical_allocation', 'attitude_coupling', 'benchmark_allocation', 'body_rate_matrix', 'build_info', 'convex_hull_area', 'design_summary', 'discrete_gust_velocity', 'euler_from_gravity', 'euler_rate_matrix', 'heading_from_magnetometer', 'helix_allocation_commands', 'magnetic_dip', 'q_filter_response', 'q_filter_sensitivity', 'replay_flight_log', 'replay_flight_log_aided', 'rotation_matrix', 'set_position_bandwidth', 'signed_power', 'signed_power_derivative', 'simulate', 'simulate_batch', 'switching_function', 'wrap_angle']
 class DivergenceError(RuntimeError):
     """
     A simulation left the region where its numbers mean anything; the message says when (time and step) and why.
@@ -734,12 +734,240 @@ class DrydenTurbulence:
         """
         The 5-state realisation (x' = a x + g n, n unit-intensity white noise, [u, v, w] = c x) and its discretisation ad = exp(a dt), qd, as a dict of arrays.
         """
-class HarmonicSeries:
+class FundamentalKind:
     """
-    sum_{j=1..N} a_j sin(j w0 t + phi_j); evaluated with one sin/cos of w0 t and a complex-rotation recurrence.
+    How a HarmonicSeries' fundamental w0(t) moves (its phase is always integral w0).
+    
+    Members:
+    
+      constant : w0 = fundamental (eq 8.1/8.2)
+    
+      ramp : fundamental until ramp_start, linear to ramp_final at ramp_end, ramp_final after
+    
+      steps : fundamental until step_times[0], then step_values[i] from step_times[i]
+    
+      wobble : fundamental + wobble_amplitude sin(wobble_rate t + wobble_phase)
+    
+      rotor_locked : rotor_ratio x the mean true rotor speed (the closed loop supplies it; evaluate() refuses it)
+    """
+    __members__: typing.ClassVar[dict[str, FundamentalKind]]
+    constant: typing.ClassVar[FundamentalKind]
+    ramp: typing.ClassVar[FundamentalKind]
+    rotor_locked: typing.ClassVar[FundamentalKind]
+    steps: typing.ClassVar[FundamentalKind]
+    wobble: typing.ClassVar[FundamentalKind]
+    @typing.overload
+    def __eq__(self, other: FundamentalKind) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    @typing.overload
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __init__(self, name: str) -> None:
+        """
+        From the name as a string.
+        """
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: FundamentalKind) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class FundamentalSchedule:
+    """
+    The time law of a HarmonicSeries' fundamental w0(t); `fundamental` of the series is its base. Every harmonic keeps a continuous phase theta(t) = integral_0^t w0 (closed form for ramp, steps, wobble). Only the fields of `kind` are used; the others must be finite.
     """
     __hash__: typing.ClassVar[None] = None
-    field_names: typing.ClassVar[tuple] = ('fundamental', 'amplitudes', 'phases')
+    field_names: typing.ClassVar[tuple] = ('kind', 'ramp_final', 'ramp_start', 'ramp_end', 'step_times', 'step_values', 'wobble_amplitude', 'wobble_rate', 'wobble_phase', 'rotor_ratio')
+    @staticmethod
+    def ramp(final: typing.SupportsFloat | typing.SupportsIndex, start: typing.SupportsFloat | typing.SupportsIndex, end: typing.SupportsFloat | typing.SupportsIndex) -> FundamentalSchedule:
+        """
+        w0 linear from the series' fundamental at `start` [s] to `final` [rad/s] at `end` [s].
+        """
+    @staticmethod
+    def rotor_locked(ratio: typing.SupportsFloat | typing.SupportsIndex) -> FundamentalSchedule:
+        """
+        w0 = ratio x the mean true rotor speed (supplied by the closed loop).
+        """
+    @staticmethod
+    def steps(times: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], values: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> FundamentalSchedule:
+        """
+        w0 = values[i] [rad/s] from times[i] [s] on (the series' fundamental before).
+        """
+    @staticmethod
+    def wobble(amplitude: typing.SupportsFloat | typing.SupportsIndex, rate: typing.SupportsFloat | typing.SupportsIndex, phase: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> FundamentalSchedule:
+        """
+        w0 = fundamental + amplitude sin(rate t + phase).
+        """
+    def __copy__(self) -> FundamentalSchedule:
+        ...
+    def __deepcopy__(self, memo: dict) -> FundamentalSchedule:
+        ...
+    def __eq__(self, arg0: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> dict:
+        ...
+    def __init__(self, **kwargs) -> None:
+        """
+        Keyword construction; omitted fields keep their defaults. Valid keywords: kind, ramp_final, ramp_start, ramp_end, step_times, step_values, wobble_amplitude, wobble_rate, wobble_phase, rotor_ratio.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
+    def fundamental_at(self, base: typing.SupportsFloat | typing.SupportsIndex, t: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        """
+        w0(t) [rad/s] for a series whose fundamental is `base` (rotor_locked: ValueError).
+        """
+    def max_fundamental(self, base: typing.SupportsFloat | typing.SupportsIndex, max_rotor_speed: typing.SupportsFloat | typing.SupportsIndex = ...) -> float:
+        """
+        The largest w0 the schedule reaches [rad/s] (rotor_locked: rotor_ratio x max_rotor_speed).
+        """
+    def phase_at(self, base: typing.SupportsFloat | typing.SupportsIndex, t: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        """
+        theta(t) = integral_0^t w0 [rad], closed form (rotor_locked: ValueError).
+        """
+    def phase_increment(self, base: typing.SupportsFloat | typing.SupportsIndex, t_begin: typing.SupportsFloat | typing.SupportsIndex, t_end: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        """
+        integral of w0 over [t_begin, t_end] [rad], piecewise.
+        """
+    def to_dict(self) -> dict:
+        """
+        The fields as a dict of plain Python values (lists for vectors).
+        """
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the first field that is non-finite or out of range.
+        """
+    @property
+    def kind(self) -> FundamentalKind:
+        """
+        'constant' (default), 'ramp', 'steps', 'wobble' or 'rotor_locked'
+        """
+    @kind.setter
+    def kind(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def ramp_end(self) -> float:
+        """
+        ramp: [s] > ramp_start, where w0 reaches ramp_final
+        """
+    @ramp_end.setter
+    def ramp_end(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ramp_final(self) -> float:
+        """
+        ramp: w0 at and after ramp_end [rad/s] > 0
+        """
+    @ramp_final.setter
+    def ramp_final(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ramp_start(self) -> float:
+        """
+        ramp: [s] >= 0, where w0 leaves the fundamental
+        """
+    @ramp_start.setter
+    def ramp_start(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rotor_ratio(self) -> float:
+        """
+        rotor_locked: w0 / mean rotor speed, > 0 (Nyquist checked at ratio x rotor_speed_max)
+        """
+    @rotor_ratio.setter
+    def rotor_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def step_times(self) -> list[float]:
+        """
+        steps: [s] >= 0, strictly increasing
+        """
+    @step_times.setter
+    def step_times(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def step_values(self) -> list[float]:
+        """
+        steps: w0 [rad/s] > 0 from step_times[i] on (same size as step_times)
+        """
+    @step_values.setter
+    def step_values(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def wobble_amplitude(self) -> float:
+        """
+        wobble: A [rad/s], 0 <= A < the series' fundamental
+        """
+    @wobble_amplitude.setter
+    def wobble_amplitude(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def wobble_phase(self) -> float:
+        """
+        wobble: [rad]
+        """
+    @wobble_phase.setter
+    def wobble_phase(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def wobble_rate(self) -> float:
+        """
+        wobble: [rad/s] > 0
+        """
+    @wobble_rate.setter
+    def wobble_rate(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class HarmonicSeries:
+    """
+    sum_{j=1..N} a_j sin(j theta(t) + phi_j), theta(t) = integral_0^t w0 (= w0 t for the default constant schedule); evaluated with one sin/cos of theta and a complex-rotation recurrence.
+    """
+    __hash__: typing.ClassVar[None] = None
+    field_names: typing.ClassVar[tuple] = ('fundamental', 'amplitudes', 'phases', 'schedule')
     @staticmethod
     def sine(amplitude: typing.SupportsFloat | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex, phase: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> HarmonicSeries:
         """
@@ -755,7 +983,7 @@ class HarmonicSeries:
         ...
     def __init__(self, **kwargs) -> None:
         """
-        Keyword construction; omitted fields keep their defaults. Valid keywords: fundamental, amplitudes, phases.
+        Keyword construction; omitted fields keep their defaults. Valid keywords: fundamental, amplitudes, phases, schedule.
         """
     def __reduce__(self) -> tuple:
         """
@@ -773,7 +1001,7 @@ class HarmonicSeries:
         """
     def evaluate(self, t: typing.SupportsFloat | typing.SupportsIndex) -> float:
         """
-        s(t) at one time t [s].
+        s(t) at one time t [s] (rotor_locked: ValueError).
         """
     def harmonics(self) -> int:
         """
@@ -798,7 +1026,7 @@ class HarmonicSeries:
     @property
     def fundamental(self) -> float:
         """
-        w0 [rad/s] > 0
+        w0 [rad/s] > 0 (the schedule's base; unused by rotor_locked)
         """
     @fundamental.setter
     def fundamental(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
@@ -810,6 +1038,14 @@ class HarmonicSeries:
         """
     @phases.setter
     def phases(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def schedule(self) -> FundamentalSchedule:
+        """
+        FundamentalSchedule: how w0 moves with time (default constant)
+        """
+    @schedule.setter
+    def schedule(self, arg0: FundamentalSchedule) -> None:
         ...
 class PeriodicDisturbance:
     """
@@ -909,10 +1145,18 @@ class PeriodicDisturbance:
         """
         D at each time [s] as an (n, 6) array, in one C++ call.
         """
+    def needs_rotor_speed(self) -> bool:
+        """
+        True if a series is rotor_locked (evaluate() refuses it; sample it with PeriodicSampler).
+        """
     def to_dict(self) -> dict:
         """
         ``{"series", "gains", "offset"}`` as JSON data
             (:func:`quadrobust.scenario_io.periodic_to_dict`).
+        """
+    def validate_sampling(self, spacing: typing.SupportsFloat | typing.SupportsIndex, max_rotor_speed: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
+        """
+        ValueError unless every harmonic of every series stays below pi / spacing, at the largest w0 its schedule reaches (rotor_locked: rotor_ratio x max_rotor_speed, required).
         """
     @property
     def gains(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, n]"]:
@@ -928,6 +1172,80 @@ class PeriodicDisturbance:
     def series(self) -> list[HarmonicSeries]:
         """
         The harmonic series (a list of copies).
+        """
+class PeriodicSampler:
+    """
+    A PeriodicDisturbance sampled on the grid t_n = n spacing (the closed loop's RK4 stage times) by phasor rotation with the exact phase integral per interval, re-anchored every 1024 points. Holds its own copy of the disturbance.
+    """
+    def __init__(self, disturbance: PeriodicDisturbance, spacing: typing.SupportsFloat | typing.SupportsIndex, max_rotor_speed: typing.SupportsFloat | typing.SupportsIndex = ...) -> None:
+        """
+        spacing [s] > 0; max_rotor_speed [rad/s] (QuadrotorParams.rotor_speed_max) is needed when a series is rotor_locked, for the Nyquist check.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __repr__(self) -> str:
+        ...
+    def advance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
+        """
+        Move to the next grid point and return D there (6,).
+        """
+    def fundamental(self, series: typing.SupportsInt | typing.SupportsIndex) -> float:
+        """
+        The true w0 [rad/s] of that series at the current grid point.
+        """
+    def generate(self, n: typing.SupportsInt | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 6]"]:
+        """
+        advance() n times; the n values as an (n, 6) array.
+        """
+    def set_rotor_speed(self, mean_rotor_speed: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        Hold this mean rotor speed [rad/s] >= 0 over the following intervals (rotor_locked series).
+        """
+    @property
+    def disturbance(self) -> PeriodicDisturbance:
+        """
+        The disturbance (a copy).
+        """
+    @property
+    def index(self) -> int:
+        """
+        Index n of the current grid point.
+        """
+    @property
+    def needs_rotor_speed(self) -> bool:
+        """
+        True if a series is rotor_locked.
+        """
+    @property
+    def rotor_speed(self) -> float:
+        """
+        The last speed given to set_rotor_speed (nan before).
+        """
+    @property
+    def series_count(self) -> int:
+        """
+        Number of series.
+        """
+    @property
+    def spacing(self) -> float:
+        """
+        Grid spacing [s].
+        """
+    @property
+    def time(self) -> float:
+        """
+        n spacing [s].
+        """
+    @property
+    def value(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
+        """
+        D at the current grid point (6,).
         """
 class WindParams:
     """
@@ -1622,6 +1940,26 @@ class QFilter:
     """
     Q (or s Q with derivative=True) as a discrete filter for sample time dt: modal (partial-fraction) realisation, each block discretised by first-order hold (ramp-invariant; exact for piecewise-linear inputs). update() is allocation-free. Copies keep the filter state; pickling restores a freshly reset filter.
     """
+    @staticmethod
+    def cache_clear() -> None:
+        """
+        Drop every cached design and zero the counters.
+        """
+    @staticmethod
+    def cache_enabled() -> bool:
+        """
+        Whether the design cache is on.
+        """
+    @staticmethod
+    def cache_set_enabled(enabled: bool) -> None:
+        """
+        Switch the process-wide design cache on (default) or off (every QFilter designed afresh, nothing stored). Cached and fresh filters are bit-identical.
+        """
+    @staticmethod
+    def cache_stats() -> dict:
+        """
+        The design cache's counters: dict with hits, misses, entries, states (sum of the cached filters' orders) and the bounds max_entries, max_states.
+        """
     @classmethod
     def from_control(cls, tf, dt: float, derivative: bool = False):
         """
@@ -1723,6 +2061,10 @@ class QFilter:
         """
         Analytic continuous response at each omega [rad/s] of an array.
         """
+    def retune(self, fundamental: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        Thesis and notch kinds: move the bands / notches to the harmonics of `fundamental` [rad/s] (same n_bandpass, bandwidth, cutoff, floor), discretised again in place (allocation-free; the coefficients of a fresh QFilter at that fundamental). The state is mapped so the output stays continuous: the steady state for the last input is the new design's, each mode keeps its deviation from it (a notch pair also that part's derivative). ValueError naming the field for an invalid fundamental (validate_sampling at this dt) or another kind; the filter is then unchanged.
+        """
     def to_control(self):
         """
         This filter's continuous transfer function as a ``control.TransferFunction``
@@ -1751,6 +2093,495 @@ class QFilter:
     def params(self) -> QFilterParams:
         """
         The design (a copy).
+        """
+class FrequencyLockDetectorParams:
+    """
+    Lock detector of a notch frequency estimate: rho = 1 - <e^2>/<u^2> (power the notch removes over its input power, exponential window), locked when rho >= lock_ratio, unlocked when rho < unlock_ratio; never locked during the first window_time or while the input power is <= min_input_power. Defaults 0.6 / 0.4: lock needs SNR >= 1.8 dB at the notch input, kept down to -1.8 dB.
+    """
+    __hash__: typing.ClassVar[None] = None
+    field_names: typing.ClassVar[tuple] = ('window_time', 'lock_ratio', 'unlock_ratio', 'min_input_power')
+    def __copy__(self) -> FrequencyLockDetectorParams:
+        ...
+    def __deepcopy__(self, memo: dict) -> FrequencyLockDetectorParams:
+        ...
+    def __eq__(self, arg0: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> dict:
+        ...
+    def __init__(self, **kwargs) -> None:
+        """
+        Keyword construction; omitted fields keep their defaults. Valid keywords: window_time, lock_ratio, unlock_ratio, min_input_power.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
+    def to_dict(self) -> dict:
+        """
+        The fields as a dict of plain Python values (lists for vectors).
+        """
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the first field that is non-finite or out of range.
+        """
+    def validate_sampling(self, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        validate() plus dt > 0.
+        """
+    @property
+    def lock_ratio(self) -> float:
+        """
+        in (unlock_ratio, 1]: lock when rho >= this (default 0.6)
+        """
+    @lock_ratio.setter
+    def lock_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_input_power(self) -> float:
+        """
+        [input unit^2] >= 0: no lock while the input power is <= this (default 0)
+        """
+    @min_input_power.setter
+    def min_input_power(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def unlock_ratio(self) -> float:
+        """
+        in [0, lock_ratio): unlock when rho < this (default 0.4)
+        """
+    @unlock_ratio.setter
+    def unlock_ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def window_time(self) -> float:
+        """
+        [s] > 0: time constant of the power averages (default 1)
+        """
+    @window_time.setter
+    def window_time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class FrequencyLockDetector:
+    """
+    Removed-power lock detector with hysteresis (see FrequencyLockDetectorParams). update() allocates nothing. Copies keep the state; pickling restores a fresh detector.
+    """
+    def __copy__(self) -> FrequencyLockDetector:
+        """
+        A copy, state included.
+        """
+    def __deepcopy__(self, memo: dict) -> FrequencyLockDetector:
+        """
+        A copy, state included.
+        """
+    def __getstate__(self) -> tuple[FrequencyLockDetectorParams, float]:
+        ...
+    def __init__(self, params: FrequencyLockDetectorParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        Validate params for the sample time dt [s].
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
+    def reset(self) -> None:
+        """
+        Empty averages, unlocked, warm-up restarted.
+        """
+    def update(self, input_square: typing.SupportsFloat | typing.SupportsIndex, residual_square: typing.SupportsFloat | typing.SupportsIndex) -> bool:
+        """
+        One sample: the sum over channels of u^2 (notch input) and of e^2 (notch output), both finite and >= 0. Returns locked.
+        """
+    @property
+    def dt(self) -> float:
+        """
+        Sample time [s].
+        """
+    @property
+    def input_power(self) -> float:
+        """
+        Bias-corrected window average of input_square.
+        """
+    @property
+    def locked(self) -> bool:
+        """
+        The verdict (bool).
+        """
+    @property
+    def params(self) -> FrequencyLockDetectorParams:
+        """
+        The parameters (a copy).
+        """
+    @property
+    def ratio(self) -> float:
+        """
+        rho = 1 - residual power / input power (0 while the input power is 0).
+        """
+    @property
+    def residual_power(self) -> float:
+        """
+        Bias-corrected window average of residual_square.
+        """
+class SignalFrequencyEstimatorParams:
+    """
+    Adaptive lattice notch frequency estimator (Regalia, IEEE Trans. SP 39(9), 1991), exact gradient, normalised Gauss-Newton step with forgetting time adaptation_time, projected onto [min_frequency, max_frequency]; n_harmonics notches at k w0 share one frequency; up to 3 channels share one frequency. For harmonic-rich signals keep max_frequency <= 2 min_frequency. SI units (rad/s, s).
+    """
+    __hash__: typing.ClassVar[None] = None
+    field_names: typing.ClassVar[tuple] = ('initial_frequency', 'min_frequency', 'max_frequency', 'n_harmonics', 'channels', 'notch_bandwidth', 'adaptation_time', 'lock')
+    def __copy__(self) -> SignalFrequencyEstimatorParams:
+        ...
+    def __deepcopy__(self, memo: dict) -> SignalFrequencyEstimatorParams:
+        ...
+    def __eq__(self, arg0: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> dict:
+        ...
+    def __init__(self, **kwargs) -> None:
+        """
+        Keyword construction; omitted fields keep their defaults. Valid keywords: initial_frequency, min_frequency, max_frequency, n_harmonics, channels, notch_bandwidth, adaptation_time, lock.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
+    def to_dict(self) -> dict:
+        """
+        The fields as a dict of plain Python values (lists for vectors).
+        """
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the first field that is non-finite or out of range.
+        """
+    def validate_sampling(self, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        validate() plus, for sample time dt [s]: n_harmonics * max_frequency + notch_bandwidth / 2 below the Nyquist frequency pi/dt.
+        """
+    @property
+    def adaptation_time(self) -> float:
+        """
+        [s] > 0: forgetting time constant of the adaptation (default 0.5; ramp lag ~ this)
+        """
+    @adaptation_time.setter
+    def adaptation_time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def channels(self) -> int:
+        """
+        in [1, 3]: entries of each input sample used, sharing one frequency (default 3)
+        """
+    @channels.setter
+    def channels(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def initial_frequency(self) -> float:
+        """
+        [rad/s] in [min_frequency, max_frequency]: start and reset value (default 15; not clamped)
+        """
+    @initial_frequency.setter
+    def initial_frequency(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def lock(self) -> FrequencyLockDetectorParams:
+        """
+        FrequencyLockDetectorParams of the lock detector on input vs residual power
+        """
+    @lock.setter
+    def lock(self, arg0: FrequencyLockDetectorParams) -> None:
+        ...
+    @property
+    def max_frequency(self) -> float:
+        """
+        [rad/s] > min_frequency: upper bound of the estimate (default 20)
+        """
+    @max_frequency.setter
+    def max_frequency(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_frequency(self) -> float:
+        """
+        [rad/s] > 0: lower bound of the estimate (default 10)
+        """
+    @min_frequency.setter
+    def min_frequency(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def n_harmonics(self) -> int:
+        """
+        H in [1, 8]: notches at k w0, k = 1..H (default 1)
+        """
+    @n_harmonics.setter
+    def n_harmonics(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def notch_bandwidth(self) -> float:
+        """
+        B [rad/s] > 0: -3 dB width of every notch (default 5)
+        """
+    @notch_bandwidth.setter
+    def notch_bandwidth(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class SignalFrequencyEstimator:
+    """
+    Fundamental w0 [rad/s] of a periodic signal (e.g. the DOB disturbance estimate) by an adaptive lattice notch filter, with a lock detector. update() allocates nothing. Copies keep the state; pickling restores a freshly reset estimator.
+    """
+    def __copy__(self) -> SignalFrequencyEstimator:
+        """
+        A copy, state included.
+        """
+    def __deepcopy__(self, memo: dict) -> SignalFrequencyEstimator:
+        """
+        A copy, state included.
+        """
+    def __getstate__(self) -> tuple[SignalFrequencyEstimatorParams, float]:
+        ...
+    def __init__(self, params: SignalFrequencyEstimatorParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        Validate params for the sample time dt [s] (validate_sampling).
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
+    def reset(self, frequency: typing.Any = None) -> None:
+        """
+        Restart (notch states zero, adaptation and lock restarted) at `frequency` [rad/s], which must lie in the limits, or at initial_frequency if None.
+        """
+    def track(self, signal: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> dict:
+        """
+        update() over a whole signal, (n,) or (n, c) with c <= 3 channels (missing ones are 0), continuing from the current state, GIL released. Returns a dict of (n,) arrays: frequency [rad/s], locked (bool), lock_ratio.
+        """
+    @typing.overload
+    def update(self, signal: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        """
+        One sample of a one-channel signal (channel 0; the others get 0). Returns w0 [rad/s].
+        """
+    @typing.overload
+    def update(self, signal: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> float:
+        """
+        One sample of 3 channels (the first `channels` are used). Returns w0 [rad/s].
+        """
+    @property
+    def at_limit(self) -> bool:
+        """
+        True when the estimate rests on min_frequency or max_frequency.
+        """
+    @property
+    def dt(self) -> float:
+        """
+        Sample time [s].
+        """
+    @property
+    def frequency(self) -> float:
+        """
+        Current estimate w0 [rad/s], always within the limits.
+        """
+    @property
+    def lock_detector(self) -> FrequencyLockDetector:
+        """
+        The lock detector (a copy, state included).
+        """
+    @property
+    def lock_ratio(self) -> float:
+        """
+        Fraction of the input power the notch cascade removes (window average).
+        """
+    @property
+    def locked(self) -> bool:
+        """
+        Trust frequency only while True: the lock detector locks and the estimate is off the limits.
+        """
+    @property
+    def params(self) -> SignalFrequencyEstimatorParams:
+        """
+        The parameters (a copy).
+        """
+    @property
+    def residual(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        Output of the notch cascade at the last sample, per channel.
+        """
+class RotorSpeedFrequencyEstimatorParams:
+    """
+    w0 = ratio x mean |rotor speed|, first-order low-pass (ArduPilot's RPM / ESC-telemetry harmonic-notch mode), output limited to [min_frequency, max_frequency]. SI units.
+    """
+    __hash__: typing.ClassVar[None] = None
+    field_names: typing.ClassVar[tuple] = ('ratio', 'time_constant', 'min_frequency', 'max_frequency')
+    def __copy__(self) -> RotorSpeedFrequencyEstimatorParams:
+        ...
+    def __deepcopy__(self, memo: dict) -> RotorSpeedFrequencyEstimatorParams:
+        ...
+    def __eq__(self, arg0: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> dict:
+        ...
+    def __init__(self, **kwargs) -> None:
+        """
+        Keyword construction; omitted fields keep their defaults. Valid keywords: ratio, time_constant, min_frequency, max_frequency.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
+    def to_dict(self) -> dict:
+        """
+        The fields as a dict of plain Python values (lists for vectors).
+        """
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the first field that is non-finite or out of range.
+        """
+    def validate_sampling(self, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        validate() plus dt > 0.
+        """
+    @property
+    def max_frequency(self) -> float:
+        """
+        [rad/s] > min_frequency: upper bound of the output (default 3000)
+        """
+    @max_frequency.setter
+    def max_frequency(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_frequency(self) -> float:
+        """
+        [rad/s] > 0: lower bound of the output (default 1)
+        """
+    @min_frequency.setter
+    def min_frequency(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def ratio(self) -> float:
+        """
+        [-] > 0: w0 / mean rotor speed (default 1: once per revolution)
+        """
+    @ratio.setter
+    def ratio(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def time_constant(self) -> float:
+        """
+        [s] >= 0: low-pass time constant, 0 = none (default 0.05)
+        """
+    @time_constant.setter
+    def time_constant(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class RotorSpeedFrequencyEstimator:
+    """
+    w0 [rad/s] from the four rotor speeds (commanded or measured) and a known ratio. update() allocates nothing. Copies keep the state; pickling restores a fresh estimator.
+    """
+    def __copy__(self) -> RotorSpeedFrequencyEstimator:
+        """
+        A copy, state included.
+        """
+    def __deepcopy__(self, memo: dict) -> RotorSpeedFrequencyEstimator:
+        """
+        A copy, state included.
+        """
+    def __getstate__(self) -> tuple[RotorSpeedFrequencyEstimatorParams, float]:
+        ...
+    def __init__(self, params: RotorSpeedFrequencyEstimatorParams, dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        Validate params for the sample time dt [s].
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
+    def reset(self, frequency: typing.Any = None) -> None:
+        """
+        None: forget the filter (the next sample starts it). A value [rad/s] >= 0: start the filter there.
+        """
+    def track(self, rotor_speeds: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        update() over (n, 4) rotor speeds, GIL released; returns the (n,) frequencies [rad/s].
+        """
+    def update(self, rotor_speeds: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> float:
+        """
+        One sample of the 4 rotor speeds [rad/s] (signs ignored). Returns w0 [rad/s].
+        """
+    @property
+    def dt(self) -> float:
+        """
+        Sample time [s].
+        """
+    @property
+    def frequency(self) -> float:
+        """
+        ratio x filtered mean rotor speed, limited to [min_frequency, max_frequency].
+        """
+    @property
+    def in_range(self) -> bool:
+        """
+        True when the filtered value lies within the limits (the fallback guard).
+        """
+    @property
+    def params(self) -> RotorSpeedFrequencyEstimatorParams:
+        """
+        The parameters (a copy).
+        """
+    @property
+    def unlimited_frequency(self) -> float:
+        """
+        The filtered value before the limits.
         """
 class PositionControllerParams:
     """
@@ -2773,6 +3604,394 @@ class CascadeEstimatorParams:
         """
     @rate.setter
     def rate(self, arg0: RateKalmanFilterParams) -> None:
+        ...
+class BiasAugmentedEkfParams:
+    """
+    Aided inertial error-state EKF with gyro- and accelerometer-bias states (attitude, velocity, position, b_g, b_a; bias_augmented_ekf.hpp). The accelerometer bias is observable only with velocity/position aiding and attitude changes; unaided, the filter falls back to the accelerometer as gravity reference and holds the bias. Defaults: a 1 kHz IMU like the simulator's with 0.1 m / 0.1 m/s aiding; flight_data.px4_extended_params derives a PX4 log's.
+    """
+    __hash__: typing.ClassVar[None] = None
+    field_names: typing.ClassVar[tuple] = ('gyro_noise_density', 'gyro_bias_random_walk', 'accel_noise_density', 'accel_bias_random_walk', 'velocity_noise_std', 'position_noise_std', 'velocity_gate', 'position_gate', 'aiding_timeout', 'unaided_position_std', 'gravity_noise_std', 'accel_gate', 'accel_lowpass_cutoff', 'yaw_noise_std', 'use_magnetometer', 'mag_norm_gate', 'mag_dip_gate', 'mag_reference_samples', 'mag_declination', 'bias_learning_accel_limit', 'bias_learning_gyro_limit', 'accel_bias_limit', 'initial_tilt_std', 'initial_yaw_std', 'initial_velocity_std', 'initial_position_std', 'initial_gyro_bias_std', 'initial_accel_bias_std', 'gravity')
+    def __copy__(self) -> BiasAugmentedEkfParams:
+        ...
+    def __deepcopy__(self, memo: dict) -> BiasAugmentedEkfParams:
+        ...
+    def __eq__(self, arg0: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> dict:
+        ...
+    def __init__(self, **kwargs) -> None:
+        """
+        Keyword construction; omitted fields keep their defaults. Valid keywords: gyro_noise_density, gyro_bias_random_walk, accel_noise_density, accel_bias_random_walk, velocity_noise_std, position_noise_std, velocity_gate, position_gate, aiding_timeout, unaided_position_std, gravity_noise_std, accel_gate, accel_lowpass_cutoff, yaw_noise_std, use_magnetometer, mag_norm_gate, mag_dip_gate, mag_reference_samples, mag_declination, bias_learning_accel_limit, bias_learning_gyro_limit, accel_bias_limit, initial_tilt_std, initial_yaw_std, initial_velocity_std, initial_position_std, initial_gyro_bias_std, initial_accel_bias_std, gravity.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
+    def to_dict(self) -> dict:
+        """
+        The fields as a dict of plain Python values (lists for vectors).
+        """
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the first field that is non-finite or out of range.
+        """
+    @property
+    def accel_bias_limit(self) -> float:
+        """
+        limit of each accelerometer-bias component [m/s^2], > 0
+        """
+    @accel_bias_limit.setter
+    def accel_bias_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def accel_bias_random_walk(self) -> float:
+        """
+        N_ba, accelerometer bias random walk [m/s^3/sqrt(Hz)], > 0
+        """
+    @accel_bias_random_walk.setter
+    def accel_bias_random_walk(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def accel_gate(self) -> float:
+        """
+        gravity reference norm gate | |f| - g | / g [-], >= 0; 0 = none
+        """
+    @accel_gate.setter
+    def accel_gate(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def accel_lowpass_cutoff(self) -> float:
+        """
+        low-pass of the gravity reference [Hz], >= 0; 0 = none
+        """
+    @accel_lowpass_cutoff.setter
+    def accel_lowpass_cutoff(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def accel_noise_density(self) -> float:
+        """
+        N_a, accelerometer white noise [m/s^2/sqrt(Hz)], > 0
+        """
+    @accel_noise_density.setter
+    def accel_noise_density(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def aiding_timeout(self) -> float:
+        """
+        unaided after this long without an accepted aiding sample [s], > 0
+        """
+    @aiding_timeout.setter
+    def aiding_timeout(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def bias_learning_accel_limit(self) -> float:
+        """
+        hold the accelerometer bias while |f| exceeds this [m/s^2], > 0
+        """
+    @bias_learning_accel_limit.setter
+    def bias_learning_accel_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def bias_learning_gyro_limit(self) -> float:
+        """
+        hold the accelerometer bias while |w| exceeds this [rad/s], > 0
+        """
+    @bias_learning_gyro_limit.setter
+    def bias_learning_gyro_limit(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def gravity(self) -> float:
+        """
+        g [m/s^2], > 0
+        """
+    @gravity.setter
+    def gravity(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def gravity_noise_std(self) -> float:
+        """
+        accelerometer-as-gravity-reference noise per sample (unaided only) [m/s^2], > 0
+        """
+    @gravity_noise_std.setter
+    def gravity_noise_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def gyro_bias_random_walk(self) -> float:
+        """
+        N_bg, gyro bias random walk [rad/s^2/sqrt(Hz)], > 0
+        """
+    @gyro_bias_random_walk.setter
+    def gyro_bias_random_walk(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def gyro_noise_density(self) -> float:
+        """
+        N_g, gyro white noise [rad/s/sqrt(Hz)], > 0
+        """
+    @gyro_noise_density.setter
+    def gyro_noise_density(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def initial_accel_bias_std(self) -> float:
+        """
+        initial accelerometer-bias std, also its variance cap [m/s^2], > 0
+        """
+    @initial_accel_bias_std.setter
+    def initial_accel_bias_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def initial_gyro_bias_std(self) -> float:
+        """
+        initial gyro-bias std, also its variance cap [rad/s], > 0
+        """
+    @initial_gyro_bias_std.setter
+    def initial_gyro_bias_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def initial_position_std(self) -> float:
+        """
+        initial position std [m], > 0
+        """
+    @initial_position_std.setter
+    def initial_position_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def initial_tilt_std(self) -> float:
+        """
+        initial roll/pitch error std [rad], > 0
+        """
+    @initial_tilt_std.setter
+    def initial_tilt_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def initial_velocity_std(self) -> float:
+        """
+        initial velocity std [m/s], > 0
+        """
+    @initial_velocity_std.setter
+    def initial_velocity_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def initial_yaw_std(self) -> float:
+        """
+        initial heading error std [rad], > 0
+        """
+    @initial_yaw_std.setter
+    def initial_yaw_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def mag_declination(self) -> float:
+        """
+        magnetic north from world +X about +Z [rad]
+        """
+    @mag_declination.setter
+    def mag_declination(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def mag_dip_gate(self) -> float:
+        """
+        reject a field whose inclination is off the reference by more than this [rad]; 0 = off
+        """
+    @mag_dip_gate.setter
+    def mag_dip_gate(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def mag_norm_gate(self) -> float:
+        """
+        reject a field whose norm is off the reference by more than this fraction, >= 0; 0 = off
+        """
+    @mag_norm_gate.setter
+    def mag_norm_gate(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def mag_reference_samples(self) -> int:
+        """
+        first samples that set the gate references (fused ungated), >= 1
+        """
+    @mag_reference_samples.setter
+    def mag_reference_samples(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def position_gate(self) -> float:
+        """
+        position innovation gate [sigma], >= 0; 0 = none
+        """
+    @position_gate.setter
+    def position_gate(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def position_noise_std(self) -> float:
+        """
+        aiding position noise per sample and axis [m], > 0
+        """
+    @position_noise_std.setter
+    def position_noise_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def unaided_position_std(self) -> float:
+        """
+        fake-position std per sample while unaided [m], > 0
+        """
+    @unaided_position_std.setter
+    def unaided_position_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def use_magnetometer(self) -> bool:
+        """
+        fuse update_magnetometer() samples
+        """
+    @use_magnetometer.setter
+    def use_magnetometer(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def velocity_gate(self) -> float:
+        """
+        velocity innovation gate [sigma], >= 0; 0 = none
+        """
+    @velocity_gate.setter
+    def velocity_gate(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def velocity_noise_std(self) -> float:
+        """
+        aiding velocity noise per sample and axis [m/s], > 0
+        """
+    @velocity_noise_std.setter
+    def velocity_noise_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def yaw_noise_std(self) -> float:
+        """
+        heading measurement noise [rad], > 0
+        """
+    @yaw_noise_std.setter
+    def yaw_noise_std(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class BiasAugmentedEkf:
+    """
+    Aided inertial EKF with accelerometer-bias states (bias_augmented_ekf.hpp). Our frames: body z up, world Z up.
+    """
+    def __init__(self, params: BiasAugmentedEkfParams) -> None:
+        ...
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def couple_tilt_to_accel_bias(self) -> None:
+        """
+        P0 for a start whose roll/pitch were read from the accelerometer at rest: the tilt error is the accelerometer bias's image (plus initial_tilt_std). Call right after reset().
+        """
+    def predict(self, gyro: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], specific_force: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        Time update over dt [s] with the gyro [rad/s] and specific force [m/s^2] (body); when unaided also the gravity-reference and fake-position updates.
+        """
+    def reset(self, euler: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], velocity: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], position: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], gyro_bias: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ..., accel_bias: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] = ...) -> None:
+        """
+        Nominal state from ZYX Euler angles [rad], velocity [m/s], position [m], biases; P initial; unaided.
+        """
+    def update_heading(self, yaw: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        """
+        Heading measurement [rad].
+        """
+    def update_magnetometer(self, mag_body: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> bool:
+        """
+        Heading from the body field [gauss], norm/dip gated; True if fused.
+        """
+    def update_position(self, position_world: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> int:
+        """
+        Aiding position [m] (non-finite components skipped); returns the axes fused.
+        """
+    def update_velocity(self, velocity_world: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> int:
+        """
+        Aiding velocity [m/s] (non-finite components skipped); returns the axes fused.
+        """
+    @property
+    def accel_bias(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        [m/s^2] body
+        """
+    @property
+    def accel_bias_learning(self) -> bool:
+        ...
+    @property
+    def accel_bias_limited(self) -> int:
+        ...
+    @property
+    def aided(self) -> bool:
+        ...
+    @property
+    def covariance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[15, 15]"]:
+        """
+        15x15 error-state P [dtheta (world), dv, dp, db_g, db_a]
+        """
+    @property
+    def euler(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        ZYX roll, pitch, yaw [rad]
+        """
+    @property
+    def gravity_updates_skipped(self) -> int:
+        ...
+    @property
+    def gravity_updates_used(self) -> int:
+        ...
+    @property
+    def gyro_bias(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        [rad/s] body
+        """
+    @property
+    def mag_updates_rejected(self) -> int:
+        ...
+    @property
+    def mag_updates_used(self) -> int:
+        ...
+    @property
+    def params(self) -> BiasAugmentedEkfParams:
+        ...
+    @property
+    def position(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        [m] world
+        """
+    @property
+    def position_updates_rejected(self) -> int:
+        ...
+    @property
+    def position_updates_used(self) -> int:
+        ...
+    @property
+    def quaternion(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 1]"]:
+        """
+        attitude (w, x, y, z), body to world
+        """
+    @property
+    def unaided_steps(self) -> int:
+        ...
+    @property
+    def velocity(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        [m/s] world
+        """
+    @property
+    def velocity_updates_rejected(self) -> int:
+        ...
+    @property
+    def velocity_updates_used(self) -> int:
         ...
 class StateEstimate:
     """
@@ -4212,12 +5431,78 @@ class PassThroughEstimatorParams:
     @observer_bandwidth.setter
     def observer_bandwidth(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+class TrackingMode:
+    """
+    Whether a DOB slot's Q filter follows the disturbance's fundamental online.
+    
+    Members:
+    
+      none : the Q keeps q.fundamental
+    
+      signal : SignalFrequencyEstimator on a parallel classical DOB's estimate; classical fallback while unlocked
+    
+      rotor_speed : RotorSpeedFrequencyEstimator on the true rotor speeds x a known ratio; classical fallback while out of its limits
+    """
+    __members__: typing.ClassVar[dict[str, TrackingMode]]
+    none: typing.ClassVar[TrackingMode]
+    rotor_speed: typing.ClassVar[TrackingMode]
+    signal: typing.ClassVar[TrackingMode]
+    @typing.overload
+    def __eq__(self, other: TrackingMode) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    @typing.overload
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __init__(self, name: str) -> None:
+        """
+        From the name as a string.
+        """
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: TrackingMode) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
 class DobSettings:
     """
     One disturbance-observer slot of a scenario.
     """
     __hash__: typing.ClassVar[None] = None
-    field_names: typing.ClassVar[tuple] = ('mode', 'q')
+    field_names: typing.ClassVar[tuple] = ('mode', 'q', 'tracking', 'signal_tracking', 'rotor_speed_tracking', 'retune_threshold')
     def __copy__(self) -> DobSettings:
         ...
     def __deepcopy__(self, memo: dict) -> DobSettings:
@@ -4228,7 +5513,7 @@ class DobSettings:
         ...
     def __init__(self, **kwargs) -> None:
         """
-        Keyword construction; omitted fields keep their defaults. Valid keywords: mode, q.
+        Keyword construction; omitted fields keep their defaults. Valid keywords: mode, q, tracking, signal_tracking, rotor_speed_tracking, retune_threshold.
         """
     def __reduce__(self) -> tuple:
         """
@@ -4264,12 +5549,403 @@ class DobSettings:
     @q.setter
     def q(self, arg0: QFilterParams) -> None:
         ...
+    @property
+    def retune_threshold(self) -> float:
+        """
+        [rad/s] >= 0: retune q only when the estimate moved more than this from its tuning
+        """
+    @retune_threshold.setter
+    def retune_threshold(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rotor_speed_tracking(self) -> RotorSpeedFrequencyEstimatorParams:
+        """
+        RotorSpeedFrequencyEstimatorParams for tracking 'rotor_speed' (ratio = w0 / mean rotor speed)
+        """
+    @rotor_speed_tracking.setter
+    def rotor_speed_tracking(self, arg0: RotorSpeedFrequencyEstimatorParams) -> None:
+        ...
+    @property
+    def signal_tracking(self) -> SignalFrequencyEstimatorParams:
+        """
+        SignalFrequencyEstimatorParams for tracking 'signal' (its limits must be fundamentals q accepts)
+        """
+    @signal_tracking.setter
+    def signal_tracking(self, arg0: SignalFrequencyEstimatorParams) -> None:
+        ...
+    @property
+    def tracking(self) -> TrackingMode:
+        """
+        'none', 'signal' or 'rotor_speed'
+        """
+    @tracking.setter
+    def tracking(self, arg1: typing.Any) -> None:
+        ...
+class SampledDisturbanceParams:
+    """
+    The user's six-channel disturbance series, added to the periodic one at every RK4 stage time: forces as accelerations (world, m/s^2) x3, angular accelerations (rad/s^2) x3, linear between samples, zero outside them; no samples: none.
+    """
+    __hash__: typing.ClassVar[None] = None
+    field_names: typing.ClassVar[tuple] = ('time', 'values')
+    def __copy__(self) -> SampledDisturbanceParams:
+        ...
+    def __deepcopy__(self, memo: dict) -> SampledDisturbanceParams:
+        ...
+    def __eq__(self, arg0: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> dict:
+        ...
+    def __init__(self, **kwargs) -> None:
+        """
+        Keyword construction; omitted fields keep their defaults. Valid keywords: time, values.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
+    def to_dict(self) -> dict:
+        """
+        The fields as a dict of plain Python values (lists for vectors).
+        """
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the first field that is non-finite or out of range.
+        """
+    @property
+    def time(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        sample times [s]: none, or N >= 2 strictly increasing
+        """
+    @time.setter
+    def time(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]) -> None:
+        ...
+    @property
+    def values(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        samples [m/s^2 x3 world, rad/s^2 x3]: set (N, 6) or flat (6N,), read back flat (6N,) row-major (reshape(-1, 6)); one row per time
+        """
+    @values.setter
+    def values(self, arg1: typing.Any) -> None:
+        ...
+class SampledDisturbance:
+    """
+    Evaluates a SampledDisturbanceParams series: linear between samples, zero outside them (what the closed loop adds at every RK4 stage time).
+    """
+    def __init__(self, params: SampledDisturbanceParams) -> None:
+        ...
+    def __reduce__(self) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Raises TypeError: this class has no pickled form.
+        """
+    def at(self, t: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"]:
+        """
+        (6,) D(t) [m/s^2 x3 world, rad/s^2 x3]
+        """
+    @property
+    def params(self) -> SampledDisturbanceParams:
+        """
+        the samples
+        """
+class EventKind:
+    """
+    What a scheduled ScenarioEvent changes.
+    
+    Members:
+    
+      rotor_efficiency : rotor `rotor` keeps `efficiency` of its thrust and drag torque (a motor fault)
+    
+      mass_change : `mass_change` kg added to the true mass (payload)
+    
+      wind_step : the mean wind becomes `wind_velocity`
+    
+      discrete_gust : MIL-F-8785C 1 - cosine gust of amplitude `gust_amplitude` over `gust_length`
+    
+      sensor_dropout : `sensor` silent for `duration` seconds
+    """
+    __members__: typing.ClassVar[dict[str, EventKind]]
+    discrete_gust: typing.ClassVar[EventKind]
+    mass_change: typing.ClassVar[EventKind]
+    rotor_efficiency: typing.ClassVar[EventKind]
+    sensor_dropout: typing.ClassVar[EventKind]
+    wind_step: typing.ClassVar[EventKind]
+    @typing.overload
+    def __eq__(self, other: EventKind) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    @typing.overload
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __init__(self, name: str) -> None:
+        """
+        From the name as a string.
+        """
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: EventKind) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class DropoutSensor:
+    """
+    Which sensor a sensor_dropout event silences.
+    
+    Members:
+    
+      position : the position sensor: the estimator dead-reckons on the IMU
+    
+      imu : the IMU: the estimator is not updated (its estimate held)
+    """
+    __members__: typing.ClassVar[dict[str, DropoutSensor]]
+    imu: typing.ClassVar[DropoutSensor]
+    position: typing.ClassVar[DropoutSensor]
+    @typing.overload
+    def __eq__(self, other: DropoutSensor) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    @typing.overload
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @typing.overload
+    def __init__(self, name: str) -> None:
+        """
+        From the name as a string.
+        """
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: DropoutSensor) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class ScenarioEvent:
+    """
+    A timed change the loop applies at the first step k with k dt >= time: a rotor fault, a payload change, a wind step, a MIL-F-8785C discrete gust or a sensor dropout (cpp/include/quadrobust/sim/scenario_event.hpp). Fields the kind does not use must keep their defaults. Build one with the factories: ScenarioEvent.rotor_fault(time, rotor, efficiency), .mass(time, mass_change), .wind(time, wind_velocity), .gust(time, amplitude, length), .dropout(time, duration, sensor).
+    """
+    __hash__: typing.ClassVar[None] = None
+    field_names: typing.ClassVar[tuple] = ('kind', 'time', 'rotor', 'efficiency', 'mass_change', 'wind_velocity', 'gust_amplitude', 'gust_length', 'sensor', 'duration')
+    @staticmethod
+    def dropout(time: typing.SupportsFloat | typing.SupportsIndex, duration: typing.SupportsFloat | typing.SupportsIndex, sensor: DropoutSensor = ...) -> ScenarioEvent:
+        """
+        `sensor` ('position' or 'imu') delivers nothing over [time, time + duration).
+        """
+    @staticmethod
+    def gust(time: typing.SupportsFloat | typing.SupportsIndex, amplitude: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], length: typing.SupportsFloat | typing.SupportsIndex) -> ScenarioEvent:
+        """
+        A MIL-F-8785C discrete gust from `time`: amplitude V_m [m/s] (world vector), build-up length d_m [m].
+        """
+    @staticmethod
+    def mass(time: typing.SupportsFloat | typing.SupportsIndex, mass_change: typing.SupportsFloat | typing.SupportsIndex) -> ScenarioEvent:
+        """
+        `mass_change` kg added to the true mass at `time` (negative: a payload drop).
+        """
+    @staticmethod
+    def rotor_fault(time: typing.SupportsFloat | typing.SupportsIndex, rotor: typing.SupportsInt | typing.SupportsIndex, efficiency: typing.SupportsFloat | typing.SupportsIndex) -> ScenarioEvent:
+        """
+        Rotor `rotor` (0..3) keeps `efficiency` in (0, 1] of its thrust and drag torque from `time`.
+        """
+    @staticmethod
+    def wind(time: typing.SupportsFloat | typing.SupportsIndex, wind_velocity: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> ScenarioEvent:
+        """
+        The mean wind becomes `wind_velocity` [m/s] (world) at `time`.
+        """
+    def __copy__(self) -> ScenarioEvent:
+        ...
+    def __deepcopy__(self, memo: dict) -> ScenarioEvent:
+        ...
+    def __eq__(self, arg0: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> dict:
+        ...
+    def __init__(self, **kwargs) -> None:
+        """
+        Keyword construction; omitted fields keep their defaults. Valid keywords: kind, time, rotor, efficiency, mass_change, wind_velocity, gust_amplitude, gust_length, sensor, duration.
+        """
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Set the fields in `state` (a dict; what __getstate__ returns). On an object made by __new__ (what pickle does) it restores the state as saved; on a live object it sets the given fields, keeps the others and validates, leaving the object unchanged if a value is rejected (unknown field: TypeError; bad value: ValueError).
+        """
+    def to_dict(self) -> dict:
+        """
+        The fields as a dict of plain Python values (lists for vectors).
+        """
+    def validate(self) -> None:
+        """
+        Raise ValueError naming the first field that is non-finite or out of range.
+        """
+    @property
+    def duration(self) -> float:
+        """
+        sensor_dropout: how long it is silent [s] > 0
+        """
+    @duration.setter
+    def duration(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def efficiency(self) -> float:
+        """
+        rotor_efficiency: share of thrust and drag torque kept, in (0, 1]
+        """
+    @efficiency.setter
+    def efficiency(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def gust_amplitude(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        discrete_gust: V_m [m/s] (world), the wind the gust adds once built up
+        """
+    @gust_amplitude.setter
+    def gust_amplitude(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
+        ...
+    @property
+    def gust_length(self) -> float:
+        """
+        discrete_gust: d_m [m] > 0, the distance over which it builds up (carried past at the Dryden advection speed)
+        """
+    @gust_length.setter
+    def gust_length(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def kind(self) -> EventKind:
+        """
+        'rotor_efficiency', 'mass_change', 'wind_step', 'discrete_gust' or 'sensor_dropout'
+        """
+    @kind.setter
+    def kind(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def mass_change(self) -> float:
+        """
+        mass_change: kg added to the true mass (negative: a drop); the mass stays > 0
+        """
+    @mass_change.setter
+    def mass_change(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rotor(self) -> int:
+        """
+        rotor_efficiency: 0..3 (the mixer's numbering)
+        """
+    @rotor.setter
+    def rotor(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def sensor(self) -> DropoutSensor:
+        """
+        sensor_dropout: 'position' or 'imu'
+        """
+    @sensor.setter
+    def sensor(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def time(self) -> float:
+        """
+        when it applies [s], >= 0 and < Scenario.duration
+        """
+    @time.setter
+    def time(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def wind_velocity(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        """
+        wind_step: the new mean wind [m/s] (world)
+        """
+    @wind_velocity.setter
+    def wind_velocity(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
+        ...
 class Scenario:
     """
     Everything one closed-loop run needs. Scenario.hover() and Scenario.helix() are the thesis's section 8.2 presets (chapter 7 stack), Scenario.helix_af() the section 8.1 one (chapter 6 stack).
     """
     __hash__: typing.ClassVar[None] = None
-    field_names: typing.ClassVar[tuple] = ('nominal', 'parameter_error', 'wind', 'periodic', 'imu', 'position_sensor', 'estimator_kind', 'estimator', 'cascade', 'position_control', 'reference_filter', 'allocation', 'attitude_controller', 'attitude_control', 'nested_attitude', 'position_dob', 'attitude_dob', 'reference', 'duration', 'dt', 'substeps', 'seed', 'max_position_error', 'max_tilt', 'log_every', 'log_series', 'metrics_window_start', 'max_log_megabytes')
+    field_names: typing.ClassVar[tuple] = ('nominal', 'parameter_error', 'wind', 'periodic', 'sampled_disturbance', 'imu', 'position_sensor', 'estimator_kind', 'estimator', 'cascade', 'position_control', 'reference_filter', 'allocation', 'attitude_controller', 'attitude_control', 'nested_attitude', 'position_dob', 'attitude_dob', 'reference', 'events', 'duration', 'dt', 'substeps', 'seed', 'max_position_error', 'max_tilt', 'log_every', 'log_series', 'metrics_window_start', 'max_log_megabytes')
     @staticmethod
     def figure_eight() -> Scenario:
         """
@@ -4302,6 +5978,21 @@ class Scenario:
         """
         Thesis section 8.2.1 hover preset (README lists every number).
         """
+    @staticmethod
+    def hover_drifting() -> Scenario:
+        """
+        Ours: hover with eq 8.1 on the position channels only, its fundamental ramping 12 -> 20 rad/s over the 20 s run (FundamentalSchedule.ramp).
+        """
+    @staticmethod
+    def hover_motor_fault() -> Scenario:
+        """
+        Ours: the hover preset in which rotor 0 loses 30 % of its thrust and drag torque at t = 8 s (Scenario.events).
+        """
+    @staticmethod
+    def hover_rotor_locked() -> Scenario:
+        """
+        Ours: hover with eq 8.1's harmonics on the position channels at w0 = 0.05 x the mean true rotor speed (15 rad/s at hover; FundamentalSchedule.rotor_locked).
+        """
     def __copy__(self) -> Scenario:
         ...
     def __deepcopy__(self, memo: dict) -> Scenario:
@@ -4312,7 +6003,7 @@ class Scenario:
         ...
     def __init__(self, **kwargs) -> None:
         """
-        Keyword construction; omitted fields keep their defaults. Valid keywords: nominal, parameter_error, wind, periodic, imu, position_sensor, estimator_kind, estimator, cascade, position_control, reference_filter, allocation, attitude_controller, attitude_control, nested_attitude, position_dob, attitude_dob, reference, duration, dt, substeps, seed, max_position_error, max_tilt, log_every, log_series, metrics_window_start, max_log_megabytes.
+        Keyword construction; omitted fields keep their defaults. Valid keywords: nominal, parameter_error, wind, periodic, sampled_disturbance, imu, position_sensor, estimator_kind, estimator, cascade, position_control, reference_filter, allocation, attitude_controller, attitude_control, nested_attitude, position_dob, attitude_dob, reference, events, duration, dt, substeps, seed, max_position_error, max_tilt, log_every, log_series, metrics_window_start, max_log_megabytes.
         """
     def __reduce__(self) -> tuple:
         """
@@ -4424,6 +6115,14 @@ class Scenario:
         """
     @estimator_kind.setter
     def estimator_kind(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def events(self) -> tuple:
+        """
+        scheduled ScenarioEvent's (a tuple; assign a list or tuple to change it): rotor faults, payload changes, wind steps, discrete gusts, sensor dropouts, applied by the loop at their step
+        """
+    @events.setter
+    def events(self, arg1: typing.Any) -> None:
         ...
     @property
     def imu(self) -> ImuParams:
@@ -4552,6 +6251,14 @@ class Scenario:
         """
     @reference_filter.setter
     def reference_filter(self, arg0: ReferenceAngleFilterParams) -> None:
+        ...
+    @property
+    def sampled_disturbance(self) -> SampledDisturbanceParams:
+        """
+        SampledDisturbanceParams: the user's own six-channel series added to D(t) (empty: none)
+        """
+    @sampled_disturbance.setter
+    def sampled_disturbance(self, arg0: SampledDisturbanceParams) -> None:
         ...
     @property
     def seed(self) -> int:
@@ -4729,6 +6436,16 @@ class SimulationLog:
         (N, 3) filtered reference [rad]
         """
     @property
+    def fundamental_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        (N,) [rad/s] the position DOB's frequency estimate (position_dob.tracking; NaN without tracking)
+        """
+    @property
+    def fundamental_true(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        """
+        (N,) [rad/s] true fundamental of the periodic disturbance's first series at t_k (NaN without one)
+        """
+    @property
     def gyro_bias_estimate(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"]:
         """
         (N, 3) estimated gyro bias [rad/s] (NaN with the pass-through estimator)
@@ -4779,9 +6496,14 @@ class SimulationLog:
         (N, 4) [rad/s]
         """
     @property
+    def rotor_thrust(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 4]", "flags.c_contiguous"]:
+        """
+        (N, 4) true thrust of each rotor over the step [N]: efficiency_i b omega_i^2 (a motor fault shows here)
+        """
+    @property
     def status(self) -> typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 1]"]:
         """
-        (N,) bits: 1 a limit of the allocation acted (closed form: thrust/tilt; optimiser: a magnitude or rate bound), 2 a rotor clipped, 4 allocation fell back
+        (N,) bits: 1 a limit of the allocation acted (closed form: thrust/tilt; optimiser: a magnitude or rate bound), 2 a rotor clipped, 4 allocation fell back, 8 position DOB tracking trusted its frequency estimate (the retuned DOB's estimate was fed forward, not the classical fallback's)
         """
     @property
     def steps(self) -> int:
@@ -4822,6 +6544,10 @@ class ClosedLoop:
     def log(self) -> SimulationLog:
         """
         The SimulationLog so far (a copy): the rows written so far, metrics over the steps so far. It copies the whole run's preallocated block (about 12 ms for a 20 s run at 1 kHz), so call it when you need the rows, not every step; the properties are cheap.
+        """
+    def periodic_fundamental(self, series: typing.SupportsInt | typing.SupportsIndex = 0) -> float:
+        """
+        The true fundamental w0 [rad/s] of Scenario.periodic's series `series` now (what a frequency estimator tracks).
         """
     def run(self) -> int:
         """
@@ -4891,6 +6617,16 @@ class ClosedLoop:
         StateEstimate of the last step (a copy)
         """
     @property
+    def events_applied(self) -> int:
+        """
+        how many of the scenario's scheduled events (Scenario.events) have applied
+        """
+    @property
+    def fundamental_estimate(self) -> float:
+        """
+        position DOB tracking: the last step's frequency estimate [rad/s] (NaN without)
+        """
+    @property
     def gust_intensity(self) -> float:
         """
         W20 of the gusts now [m/s]
@@ -4909,6 +6645,11 @@ class ClosedLoop:
     def parameter_error(self) -> ParameterError:
         """
         the plant's ParameterError now (a copy)
+        """
+    @property
+    def position_dob_retunes(self) -> int:
+        """
+        retunes of the position DOB's Q filters so far
         """
     @property
     def reference(self) -> PositionReference:
@@ -4954,6 +6695,16 @@ class ClosedLoop:
     def total_steps(self) -> int:
         """
         the scenario's steps
+        """
+    @property
+    def tracking_locked(self) -> bool:
+        """
+        position DOB tracking trusted its estimate on the last step
+        """
+    @property
+    def tuned_fundamental(self) -> float:
+        """
+        the fundamental the tracked position Q is tuned to now [rad/s]
         """
     @property
     def wind_mean(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
@@ -5014,6 +6765,71 @@ class VelocityDob:
         """
         Latest estimate [rad/s^2].
         """
+class BatchRunResult:
+    """
+    One run of simulate_batch: a SimulationLog without series (status, metrics, message, steps, wall time).
+    """
+    def __getstate__(self) -> tuple[str, str, float, int, float, int, bool, tuple, tuple, float, float, float, int]:
+        ...
+    def __reduce__(self) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __reduce_ex__(self, protocol: typing.SupportsInt | typing.SupportsIndex) -> tuple:
+        """
+        Pickle support for every protocol: (copyreg.__newobj__, (cls,), self.__getstate__()).
+        """
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.Any) -> None:
+        """
+        Restore an object made by __new__ (what pickle does); on an initialised object it raises TypeError.
+        """
+    @property
+    def allocation_fallbacks(self) -> int:
+        """
+        steps on which the attitude optimiser fell back to the analytical solution
+        """
+    @property
+    def diverged(self) -> bool:
+        """
+        True if the divergence check stopped the run
+        """
+    @property
+    def divergence_time(self) -> float:
+        """
+        when it diverged [s]
+        """
+    @property
+    def hover_reference(self) -> bool:
+        """
+        the reference was a hover point (X-Y areas defined)
+        """
+    @property
+    def message(self) -> str:
+        """
+        'ok', why the run stopped, or 'scenarios[i]: <validation error>'
+        """
+    @property
+    def metrics(self) -> RunMetrics:
+        """
+        RunMetrics over the scenario's metrics window (samples 0 if no step fell in it)
+        """
+    @property
+    def status(self) -> str:
+        """
+        'completed', 'diverged', 'interrupted', 'invalid' (not flown: message names the index and the field) or 'not_run' (the batch was interrupted before it)
+        """
+    @property
+    def steps(self) -> int:
+        """
+        control steps completed
+        """
+    @property
+    def wall_seconds(self) -> float:
+        """
+        the run's construction and stepping [s]
+        """
 def allocation_jacobian(z: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], nominal_mass: typing.SupportsFloat | typing.SupportsIndex = 1.15) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 4]"]:
     """
     dB/dz (3, 4) at z = [phi, theta, psi, U1].
@@ -5049,6 +6865,10 @@ def convex_hull_area(x: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[
 def design_summary(params: QFilterParams, n_harmonics: typing.SupportsInt | typing.SupportsIndex = 10, low_frequency: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> QFilterDesign:
     """
     Peak |Q| (dense log grid, refined), |1 - Q| at the first n_harmonics harmonics i * fundamental and at low_frequency [rad/s] (0 = 0.1 * cutoff), from the analytic response.
+    """
+def discrete_gust_velocity(gust: ScenarioEvent, elapsed: typing.SupportsFloat | typing.SupportsIndex, advection_speed: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+    """
+    The discrete gust's wind [m/s] `elapsed` seconds after it started, carried past at `advection_speed` [m/s]: V_m/2 (1 - cos(pi x / d_m)) up to x = d_m, V_m beyond (x = V t).
     """
 def euler_from_gravity(specific_force: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
     """
@@ -5096,6 +6916,12 @@ def replay_flight_log(params: CascadeEstimatorParams, t: typing.Annotated[numpy.
     
     Inputs in our frames (body FLU, world Z up): t (N,) [s] strictly increasing, gyro and accel (N, 3), t_mag (M,), mag (M, 3) [gauss]. Each sample is integrated over its own interval; mag samples are fused at the first IMU sample at or after their time. Without initial_euler, roll/pitch come from the first accel sample and yaw from the first mag sample; without initial_gyro_bias the bias starts at zero. Returns a dict of numpy arrays (time, euler, gyro_bias, body_rates, body_angular_acceleration, euler_rates, euler_accelerations (N, 3), ekf/rate_covariance_diagonal (N, 6), mag_used (M,)) and the counters.
     """
+def replay_flight_log_aided(params: BiasAugmentedEkfParams, t: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], gyro: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], accel: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], t_mag: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], mag: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], t_aid: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], aid_position: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], aid_velocity: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], initial_euler: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] | None = None, initial_gyro_bias: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] | None = None, initial_accel_bias: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"] | None = None, tilt_from_accelerometer: bool = True) -> dict:
+    """
+    Replay a recorded log through the BiasAugmentedEkf (one C++ call, GIL released).
+    
+    As replay_flight_log, plus aiding: t_aid (K,) [s] non-decreasing, aid_position and aid_velocity (K, 3) world Z up (NaN = not measured on that axis), fused at the first IMU sample at or after their time. tilt_from_accelerometer: the start's roll/pitch were read from the accelerometer at rest, so P0 couples them to the accelerometer bias. Returns a dict of arrays (time, euler, gyro_bias, accel_bias, velocity, position (N, 3), covariance_diagonal (N, 15), aided, bias_learning (N,)) and the counters.
+    """
 def rotation_matrix(euler: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 3]"]:
     """
     Body-to-world R(Theta) of eq 3.6 (misprints corrected), ZYX Euler [phi, theta, psi].
@@ -5115,6 +6941,10 @@ def signed_power_derivative(e: typing.Annotated[numpy.typing.ArrayLike, numpy.fl
 def simulate(scenario: Scenario) -> SimulationLog:
     """
     Run the scenario to its end (or to divergence) entirely in C++, GIL released. Ctrl-C stops a run on the main thread within a few thousand steps (KeyboardInterrupt).
+    """
+def simulate_batch(scenarios: collections.abc.Sequence[Scenario], check_first: bool = False) -> list[BatchRunResult]:
+    """
+    Fly each scenario in order in one C++ call (GIL released), metrics only: log_series is forced off, so the metrics equal simulate(scenario).metrics() bit for bit and memory does not grow with the durations. Returns one BatchRunResult per scenario, in order. A scenario that does not validate is reported in its result (status 'invalid', message 'scenarios[i]: ...' naming the field) and the batch goes on; check_first=True instead raises that ValueError before any run. Serial inside the call: run batches on several threads or processes for parallelism. Ctrl-C on the main thread stops it (KeyboardInterrupt).
     """
 def switching_function(s: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], boundary_layer: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Any:
     """

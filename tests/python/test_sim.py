@@ -132,7 +132,9 @@ def test_cli_run_json(capsys):
 def test_cli_bench_json(capsys):
     assert main(["bench", "--duration", "2", "--repeat", "1", "--allocations", "2000", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert [row["steps"] for row in r["simulator"]] == [2000] * 6
+    assert [row["steps"] for row in r["simulator"]] == [2000] * 11
+    cases = [row["case"] for row in r["simulator"]]
+    assert "hover_ramp, notch tracking (signal)" in cases and "hover_rotor_locked, notch fixed" in cases
     assert all(row["steps_per_second"] > 0 for row in r["simulator"])
     assert [(row["method"], row["warm_start"]) for row in r["allocation"]] == [
         ("analytical", "previous_or_closed_form"), ("slsqp", "previous_or_closed_form"),

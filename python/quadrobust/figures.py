@@ -916,17 +916,29 @@ def plot_controls(runs, labels: Sequence[str] | None = None, *, window=None, zoo
 
 
 def plot_rotor_thrust(runs, labels: Sequence[str] | None = None, *, window=None, fig=None,
-                      axes=None, window_start=None):
+                      axes=None, window_start=None, average: float | None = None):
     """The true thrust of each rotor [N] against time [s] (``log.rotor_thrust``:
     efficiency b omega^2, so a motor fault shows where it happens, unlike the commanded
-    speeds), with the scheduled events (Scenario.events) marked. ``axes``: 4 axes."""
+    speeds), with the scheduled events (Scenario.events) marked. ``average`` [s]: draw the
+    trailing mean over that long instead of every sample (the chapter 7 presets' rotors
+    chatter between their limits, which hides a thrust level). ``axes``: 4 axes."""
     runs, labels = _runs(runs, labels)
+    if average is not None and not average > 0:
+        raise ValueError(f"plot_rotor_thrust average ({average!r}) must be > 0 [s]")
     fig, axes = _axes(fig, axes, 4, 4, 1, _FIGSIZE["rotor_thrust"])
     for k, ax in enumerate(axes):
         for i, (r, lab) in enumerate(zip(runs, labels)):
             t, m = _window(r, window)
-            _trace(ax, t, np.asarray(r.rotor_thrust)[m, k], color=f"C{i}", lw=1.0, label=lab)
-        ax.set_ylabel(f"T{k} [N]")
+            y = np.asarray(r.rotor_thrust)[:, k]
+            if average is not None:
+                dt = float(np.asarray(r.time)[1] - np.asarray(r.time)[0]) if len(r.time) > 1 else 1.0
+                n = max(1, int(round(average / dt)))
+                c = np.concatenate([[0.0], np.cumsum(y)])
+                idx = np.arange(y.size)
+                lo = np.maximum(0, idx + 1 - n)
+                y = (c[idx + 1] - c[lo]) / (idx + 1 - lo)
+            _trace(ax, t, y[m], color=f"C{i}", lw=1.0, label=lab)
+        ax.set_ylabel(f"T{k} [N]" if average is None else f"T{k} [N], {average:g} s mean")
     marks = _time_marks(axes, runs, window, window_start)
     axes[-1].set_xlabel("time [s]")
     _figure_legend(fig, axes, marks)

@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _core, experiments, report_prose
+from . import _core, experiments, report_prose, results
 from .progress import progress_bar
 
 #: Tables in report order, with the experiment each belongs to.
@@ -327,9 +327,9 @@ def _compact(frame):
     return pd.DataFrame(out, index=frame.index)
 
 
-def _markdown_strings(frame) -> str:
+def _markdown_strings(frame, index_name: str = "criterion") -> str:
     columns = [str(c) for c in frame.columns]
-    lines = ["| criterion | " + " | ".join(columns) + " |", "|---|" + "---:|" * len(columns)]
+    lines = [f"| {index_name} | " + " | ".join(columns) + " |", "|---|" + "---:|" * len(columns)]
     for index, row in frame.iterrows():
         lines.append(f"| {index} | " + " | ".join(str(v) for v in row) + " |")
     return "\n".join(lines)
@@ -586,6 +586,89 @@ def hover_areas(seeds, duration=None, workers=None):
     return pd.DataFrame(rows).set_index("variant")
 
 
+#: The shortest run the motor-fault study can use: the fault is at 8 s, and its response
+#: is measured against the 5-8 s level and over what follows.
+FAULT_STUDY_MIN_DURATION = 12.0
+
+
+def beyond_the_thesis(out: Path, seeds, duration=None, workers=None) -> dict:
+    """Our studies past the thesis, for the report: the motor-fault table
+    (:func:`experiments.fault_table` on ``Scenario.hover_motor_fault()``, at least
+    :data:`FAULT_STUDY_MIN_DURATION` s) and the frequency-tracking table
+    (:func:`experiments.tracking_table`), written to ``out/tables`` with two figures in
+    ``out/figures/beyond`` (rotor thrust through the fault; the ramp's fundamental and its
+    estimate). Returns {'fault': DataFrame, 'tracking': DataFrame, 'figures': {name: path}}."""
+    from matplotlib.figure import Figure  # not pyplot: nothing is left open
+
+    from . import figures
+
+    fault_duration = max(duration if duration is not None else 20.0, FAULT_STUDY_MIN_DURATION)
+    fault = experiments.fault_table(seeds=seeds, duration=fault_duration, workers=workers)
+    fault.to_csv(out / "tables" / "motor_fault.csv", index=False)
+    tracking = experiments.tracking_table(seeds=seeds, duration=duration, workers=workers)
+    tracking.to_csv(out / "tables" / "frequency_tracking.csv", index=False)
+    where = out / "figures" / "beyond"
+    where.mkdir(parents=True, exist_ok=True)
+    paths = {}
+    seed = seeds[0]
+    fault_base = experiments.preset("hover_motor_fault")
+    fault_base.duration = fault_duration
+    runs = {v: results.run(experiments.with_seed(experiments.configure(fault_base, v), seed))
+            for v in ("none", "classical", "oracle")}
+    fig = Figure(figsize=(8.0, 8.5))
+    figures.plot_rotor_thrust(runs, window=(6.0, min(12.0, fault_duration)), fig=fig, average=0.1)
+    paths["motor_fault_rotor_thrust"] = figures.save_figure(fig, where / "motor_fault_rotor_thrust.png")
+    fig = Figure(figsize=(8.0, 7.5))
+    figures.plot_position_error(runs, fig=fig)
+    paths["motor_fault_position_error"] = figures.save_figure(fig, where / "motor_fault_position_error.png",
+                                                              "position_error")
+    base, w0 = experiments.tracking_cases()["ramp"]
+    ramp = experiments.tracked(base, "notch", w0, "signal")
+    if duration is not None:
+        ramp.duration = duration
+    fig = Figure(figsize=(8.0, 4.5))
+    figures.plot_fundamental({"notch tracking": results.run(experiments.with_seed(ramp, seed))}, fig=fig)
+    paths["ramp_fundamental"] = figures.save_figure(fig, where / "ramp_fundamental.png")
+    return {"fault": fault, "tracking": tracking, "figures": paths, "fault_duration": fault_duration}
+
+
+def _beyond_lines(beyond, out: Path, number: int) -> tuple[list[str], int]:
+    """The report's section on our studies past the thesis (README "Bring your own events"
+    and "Frequency tracking" explain them)."""
+    fault, tracking = beyond["fault"], beyond["tracking"]
+    lines = ["## Beyond the thesis (ours)", "",
+             "### A motor fault", "",
+             f"`Scenario.hover_motor_fault()`: rotor 0 loses 30 % of its thrust and drag torque "
+             f"at t = 8 s; {beyond['fault_duration']:g} s runs. |e| is the position error's norm; "
+             "recovery is the time until the RMS of |e| over the trailing 0.5 s is back within "
+             "1.2x the run's own RMS over 5-8 s (over the runs that got back). Numbers: "
+             "`tables/motor_fault.csv`.", "",
+             _markdown_strings(fault.set_index("variant")[["runs", "diverged", "not_recovered",
+                                                           "before_rms_m", "peak_m", "rms_m",
+                                                           "recovery_s"]].round(4).astype(object), "variant"), ""]
+    captions = {"motor_fault_rotor_thrust": "each rotor's true thrust (efficiency x b omega^2), "
+                "its trailing 0.1 s mean (the rotors chatter between their limits), around "
+                "the fault (dashed line) for no DOB, the classical DOB and the oracle",
+                "motor_fault_position_error": "the position error through the fault, the same "
+                "three runs; the legend gives each run's RMS over the metrics window",
+                "ramp_fundamental": "the ramp case: the true fundamental (12 -> 20 rad/s) and the "
+                "signal tracker's estimate on the notch DOB (dotted where not trusted)"}
+    for name in ("motor_fault_rotor_thrust", "motor_fault_position_error"):
+        number += 1
+        rel = Path(beyond["figures"][name]).relative_to(out).as_posix()
+        lines += [f"![{name}]({rel})", "", f"*Figure {number} (ours, {name}): {captions[name]}.*", ""]
+    lines += ["### Unknown and drifting disturbance frequencies", "",
+              "Eq 8.1 on the position channels only; fixed and tracking Q designs against the "
+              "classical DOB and the oracle (`experiments.tracking_table`; RMS and max e_X in "
+              "m). Numbers: `tables/frequency_tracking.csv`.", "",
+              _markdown_strings(tracking.set_index("case").round(5).astype(object), "case"), ""]
+    number += 1
+    rel = Path(beyond["figures"]["ramp_fundamental"]).relative_to(out).as_posix()
+    lines += [f"![ramp_fundamental]({rel})", "",
+              f"*Figure {number} (ours, ramp_fundamental): {captions['ramp_fundamental']}.*", ""]
+    return lines, number
+
+
 def _write_json(path: Path, data) -> None:
     path.write_text(json.dumps(data, indent=1, allow_nan=True))
 
@@ -628,7 +711,7 @@ def reproduce(out: str | Path, quick: bool = False, seeds=None, duration: float 
     seeds, duration = _settings(quick, seeds, duration)
     tables, timings = {}, {}
     figure_groups, missing = _figure_plan(duration)
-    stages = len(TABLES) + 1 + len(figure_groups) + len(_q_designs()) + 1
+    stages = len(TABLES) + 1 + len(figure_groups) + len(_q_designs()) + 2
     with progress_bar(stages, "reproduce", progress, unit="stage") as bar:
         for name in TABLES:
             bar.set_description(f"Table {name}")
@@ -650,6 +733,12 @@ def reproduce(out: str | Path, quick: bool = False, seeds=None, duration: float 
         areas = hover_areas(seeds, duration, workers)
         areas.to_csv(out / "tables" / "hover_areas.csv")
         timings["hover areas"] = time.perf_counter() - t0
+        bar.update(1)
+
+        bar.set_description("beyond the thesis")
+        t0 = time.perf_counter()
+        beyond = beyond_the_thesis(out, seeds, duration, workers)
+        timings["beyond the thesis"] = time.perf_counter() - t0
         bar.update(1)
 
         bar.set_description("figures")
@@ -691,7 +780,7 @@ def reproduce(out: str | Path, quick: bool = False, seeds=None, duration: float 
     # this process (its table threads included) and the figure workers
     timings["CPU (all processes)"] = time.process_time() - cpu_start + worker_cpu
     report = _report(tables, figure_paths, design_paths, q_summaries, seeds, duration, quick,
-                     wall, timings, versions, out, figure_groups, missing, areas)
+                     wall, timings, versions, out, figure_groups, missing, areas, beyond)
     path = out / "report.md"
     path.write_text(report)
     return path
@@ -752,7 +841,8 @@ def _hover_area_lines(areas) -> list[str]:
 
 
 def _report(tables, figure_paths, design_paths, q_summaries, seeds, duration, quick, wall,
-            timings, versions, out, figure_scenarios=None, missing=None, areas=None) -> str:
+            timings, versions, out, figure_scenarios=None, missing=None, areas=None,
+            beyond=None) -> str:
     figure_scenarios = figure_scenarios or {}
     missing = missing or {}
     machine = _machine()
@@ -838,6 +928,9 @@ def _report(tables, figure_paths, design_paths, q_summaries, seeds, duration, qu
                   f"*Figure {number} (Q design {label}): {_Q_CAPTIONS.get(label, label)}; max "
                   f"|Q| = {s.max_gain:.3g} at {s.max_gain_frequency:.2g} rad/s, |1 - Q| at "
                   f"15 rad/s = {s.harmonic_sensitivity[0]:.2f}.*", ""]
+    if beyond is not None:
+        more, number = _beyond_lines(beyond, out, number)
+        lines += more
     lines += ["## Scenario parameters", "",
               "The presets: " + ", ".join(f"`scenarios/{n}.json`" for n in experiments.PRESETS)
               + ". The scenario of every run (each table's column and seed, each figure "

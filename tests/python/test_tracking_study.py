@@ -34,10 +34,34 @@ def test_fundamental_figure_draws_truth_and_estimate():
     truth = np.asarray(r.log.fundamental_true)
     assert np.isfinite(est).all() and np.isfinite(truth).all()
     np.testing.assert_allclose(truth[[0, -1]], [12.0, 12.0 + 8.0 * 5.999 / 20.0], rtol=1e-9)
-    fig = figures.plot_fundamental({"notch tracking": r})
+    from matplotlib.figure import Figure
+
+    fig = figures.plot_fundamental({"notch tracking": r}, fig=Figure())
     ax = fig.axes[0]
     labels = [line.get_label() for line in ax.lines]
     assert "true w0" in labels and "notch tracking: estimate (fed forward)" in labels
     locked = (np.asarray(r.log.status) & 8) != 0
     assert locked[3000:].mean() > 0.9  # locked after the start-up
     assert np.sqrt(np.mean((est[3000:] - truth[3000:]) ** 2)) < 0.5
+
+
+def test_rotor_thrust_figure_averages_when_asked():
+    import pytest
+
+    s = qr.Scenario.hover_motor_fault()
+    s.duration = 8.5
+    r = qr.run(s)
+    from matplotlib.figure import Figure
+
+    fig = figures.plot_rotor_thrust(r, window=(7.5, 8.5), average=0.1, fig=Figure())
+    line = fig.axes[0].lines[0]
+    y = np.asarray(line.get_ydata())
+    raw = np.asarray(r.log.rotor_thrust)[:, 0]
+    t = np.asarray(r.log.time)
+    k = int(np.flatnonzero(t >= 8.2)[0])
+    # the drawn value at 8.2 s is the mean of the 100 samples up to it
+    drawn = y[np.argmin(np.abs(np.asarray(line.get_xdata()) - t[k]))]
+    assert drawn == pytest.approx(raw[k - 99:k + 1].mean(), rel=1e-9)
+    assert "0.1 s mean" in fig.axes[0].get_ylabel()
+    with pytest.raises(ValueError, match=r"average \(0\) must be > 0"):
+        figures.plot_rotor_thrust(r, average=0)

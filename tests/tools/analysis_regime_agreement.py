@@ -8,7 +8,8 @@ mass error). A run counts as unstable when it diverged, when its RMS e_X over th
 20 s is more than 3x that over 5-25 s, or when that late RMS exceeds 1 m (a limit cycle
 reached early; ``analysis.error_growth``); the point is unstable when most of its seeds
 are. Prints one line per point and the agreement rate, for the default linearisation and
-for the exact one at e = 0.
+for the exact one at e = 0, and exits with an error when the README's statement (agreement
+at all 63 points) does not hold.
 
     PYTHONPATH=build/<yours>/python python tests/tools/analysis_regime_agreement.py \
         [--seeds 3] [--duration 100]
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -86,6 +88,15 @@ def main() -> None:
           f"+-j sqrt(alpha) (|Re| < 0.01 1/s), which the |e|^eta term damps in the nonlinear law")
     print("disagreements:", disagreements or "none")
     print(f"{time.time() - start:.0f} s")
+    # What the README states from this tool: the whole grid (3 cut-offs x 3 bandwidths x
+    # 7 variants), and the default linearisation's verdict agreeing at every point.
+    problems = []
+    if n != 63:
+        problems.append(f"the grid has {n} points, not the regime map's 63")
+    if disagreements:
+        problems.append(f"the verdict disagrees at {len(disagreements)} point(s): {disagreements}")
+    if problems:
+        sys.exit("analysis_regime_agreement: " + "; ".join(problems) + " (README, 'Linear analysis')")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,9 @@
 the quick settings, which tests/python/test_thesis_regression.py pins.
 
 Run it (a tool, not a test: it lives outside tests/python, which pytest collects) when a change
-moves a pinned number on purpose, and say in review which numbers moved and why:
+moves a pinned number on purpose, and say in review which numbers moved and why. It checks
+what it wrote (read back exactly, and the same numbers from a second computation) and exits
+with an error naming the cell otherwise:
 
     PYTHONPATH=build/<yours>/python python tests/tools/pin_thesis_tables.py
 
@@ -63,9 +65,28 @@ def write(path: Path = PIN_FILE) -> Path:
                   git_commit=versions.get("git_commit"), git_dirty=versions.get("git_dirty"),
                   quadrobust=versions.get("quadrobust"), compiler=" ".join(
                       str(versions.get(k)) for k in ("compiler", "compiler_version")))
+    tables = compute()
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"header": header, "tables": compute()}, indent=1) + "\n")
+    path.write_text(json.dumps({"header": header, "tables": tables}, indent=1) + "\n")
+    check(path, tables)
     return path
+
+
+def check(path: Path, tables: dict) -> None:
+    """Refuse to leave a pin file the regression test could not trust: the file must read
+    back to exactly what was computed, and a second computation (other thread timing,
+    same seeds) must give the same numbers bit for bit; otherwise the pins would move with
+    scheduling. Raises SystemExit naming the first cell that differs."""
+    written = json.loads(path.read_text())["tables"]
+    again = compute()
+    for name, source in (("the file read back", written), ("a second computation", again)):
+        for table, columns in tables.items():
+            for column, rows in columns.items():
+                for row, value in rows.items():
+                    other = source.get(table, {}).get(column, {}).get(row)
+                    if other != value:
+                        raise SystemExit(f"{path}: Table {table}, {column!r}, {row!r}: {value!r} "
+                                         f"computed, {other!r} in {name}; the pins are not reproducible")
 
 
 if __name__ == "__main__":

@@ -567,9 +567,7 @@ long ClosedLoop::run_until(double t) { return step(steps_until(t)); }
 
 long ClosedLoop::steps_until(double t) const {
   if (!std::isfinite(t)) throw_invalid_field(kOwner, "t", t, "be finite");
-  // The first step index k with k dt >= t; a t within 1e-6 dt of a step time is that
-  // step's (t = 8.0 at dt = 1e-3 is step 8000, not 8001 for 8.0 / 1e-3 = 8000.000000000001).
-  const double target = std::ceil(t / dt_ - 1e-6);
+  const double target = first_step_index(t, dt_);
   const long k_target = target <= 0.0 ? 0 : (target >= static_cast<double>(n_) ? n_ : static_cast<long>(target));
   return std::max(0L, k_target - k_);
 }
@@ -715,9 +713,8 @@ void ClosedLoop::apply_due_events() {
         break;
       }
       case EventKind::sensor_dropout: {
-        ScenarioEvent end = e;
-        end.time = e.time + e.duration;
-        const long end_step = sc.event_step(end);
+        const double end = first_step_index(e.time + e.duration, dt_);
+        const long end_step = end >= static_cast<double>(n_) ? n_ : static_cast<long>(end);
         long& until = e.sensor == DropoutSensor::imu ? imu_dropout_end_ : position_dropout_end_;
         until = std::max(until, end_step);
         break;

@@ -442,9 +442,10 @@ void Scenario::validate_events() const {
   }
 }
 
+double first_step_index(double time, double dt) { return std::ceil(time / dt - 1e-6); }
+
 long Scenario::event_step(const ScenarioEvent& event) const {
-  // As ClosedLoop::run_until: a time within 1e-6 dt of a step time is that step's.
-  const double k = std::ceil(event.time / dt - 1e-6);
+  const double k = first_step_index(event.time, dt);  // validate(): time < duration, no overflow
   return k <= 0.0 ? 0L : static_cast<long>(k);
 }
 

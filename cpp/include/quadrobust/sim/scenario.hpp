@@ -175,6 +175,12 @@ struct Scenario {
   void validate_events() const;
 };
 
+/// The index of the first control step k with k dt >= time, as a double (callers clamp it
+/// to their range before converting): ceil(time / dt - 1e-6), so a time within 1e-6 dt of
+/// a step time is that step's (t = 8.0 at dt = 1e-3 is step 8000, not 8001 for
+/// 8.0 / 1e-3 = 8000.000000000001). Where events apply and where run_until stops.
+double first_step_index(double time, double dt);
+
 /// Position-loop PID gains from a bandwidth w [rad/s]: a triple closed-loop pole at -w
 /// (kp = 3 w^2, kd = 3 w, ki = w^3). Used by the presets and the regime map.
 void set_position_bandwidth(PositionControllerParams& params, double bandwidth);
